@@ -69,7 +69,9 @@
       mode: anywhere
       lateral_offset: 40.0    # [m] homing path beside the docking path
       staging_distance: 60.0  # [m] l_x ahead of the dock that ends homing
-      lx_filter_rate: 0.2     # [1/s] hand-over l_x filter bandwidth
+      lx_filter_rate: 0.2     # [1/s] hand-over l_x, |l_y| filter bandwidth
+      handover_lateral: 50.0  # [m] hand over only within this |l_y| (> lateral_offset)
+      side_settle: 5.0        # [s] homing side follows the fixes this long, then fixed
     usbl:               # the sensor (simulator) and the controller's use of its fixes
       rate_hz: 1.0            # [Hz] ping rate
       sequential: true        # left, then right half a period later
@@ -82,6 +84,8 @@
       gate: 3.0               # [m] reject fixes this far from the prediction
       gate_growth: 1.0        # [m/s] gate growth with the age of the last accepted fix
       max_rejects: 3          # [-] then re-acquire
+      observer_rate: 0.3          # [1/s] station observer: midpoint bandwidth (core/observer.py)
+      observer_bearing_rate: 0.05 # [1/s] station observer: baseline direction bandwidth
     safety:
       usbl_timeout: 3.0       # [s]
       velocity_timeout: 1.0   # [s]

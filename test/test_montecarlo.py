@@ -24,6 +24,8 @@ def _x0(s):
     ('anywhere.yaml', ['initial.x=-70', 'initial.y=-40', 'initial.yaw_deg=10']),
     ('anywhere.yaml', ['initial.x=20', 'initial.y=120', 'initial.yaw_deg=200']),
     ('paper_noisy.yaml', ['sim.t_max=200']),
+    ('anywhere_noisy.yaml', ['sim.t_max=250']),  # station observer, side settling
+    ('anywhere_noisy.yaml', ['initial.x=-130', 'initial.y=110', 'sim.t_max=150']),
 ])
 def test_batch_matches_simulate(cfg, sets):
     s = load_scenario(cfg, sets)

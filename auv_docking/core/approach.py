@@ -7,7 +7,9 @@ frame: a = distance ahead of the dock along the approach path (= l_x), b = l_y.
 
 Homing (stage 'homing') runs the unchanged `stage1_law` on the fixes of a virtual
 station: the real one turned by 180 deg and moved `lateral_offset` w to the vehicle's
-side sigma = sign(l_y) (chosen once, from the first fix). Its docking path is the line
+side sigma = sign(l_y), which follows the fixes for the first `side_settle` seconds
+(while the station observer's running mean settles, core.observer) and is then fixed
+for good. Its docking path is the line
 b = sigma w travelled towards +a: the vehicle passes beside the station, never across
 the transponder baseline, and leaves it behind. With n = (t_l - t_r)/L_t the virtual
 fixes are t_l' = t_r - sigma w n, t_r' = t_l - sigma w n (swapping the transponders
@@ -17,10 +19,15 @@ The virtual station is fixed in the world, so eqs. (5)-(16) hold as they are,
 feed-forward included.
 
 Hand-over to stage 1 (one-shot) when the low-passed l_x, l_x_bar_dot = k (l_x - l_x_bar),
-l_x_bar(0) = 0, reaches `staging_distance`: the vehicle is then that far ahead of the
-dock, w aside, where the paper's law joins the line ahead of the dock. The filter
-keeps a single noisy fix (1 m on a 2 m baseline turns l_x by tens of degrees) from
-handing over behind the station; starting at 0 it never hands over at t = 0 on one fix.
+l_x_bar(0) = 0, reaches `staging_distance` while the low-passed lateral distance,
+l_y_bar_dot = k (|l_y| - l_y_bar), l_y_bar(0) = |l_y| of the first fix, is within
+`handover_lateral` (> w): the vehicle is then that far ahead of the dock and not much
+farther aside than the homing line, where the paper's law joins the line well before
+the switch circle (its lateral error decays like exp(-2 K1 L_t a)). A vehicle that
+starts far ahead *and* far aside first homes onto the line b = sigma w (moving away
+from the station), then hands over. The filters keep a single noisy fix (1 m on a
+2 m baseline turns l_x by tens of degrees) from handing over behind the station or far
+aside; l_x_bar starting at 0 never hands over at t = 0 on one fix.
 Everything uses the body-frame fixes and the body velocities only.
 """
 
@@ -54,20 +61,21 @@ def homing_law(t_l, t_r, u: float, v: float, w: float, side: float, g1, veh, ap)
 
 
 @jitable
-def l_x_bar_rate(t_l, t_r, l_x_bar: float, ap) -> float:
-    """Return d/dt l_x_bar = k (l_x - l_x_bar) [m/s] of the hand-over filter."""
-    l_x, _ = distances(t_l, t_r)
-    return ap.lx_filter_rate * (l_x - l_x_bar)
+def l_bar_rates(t_l, t_r, l_x_bar: float, l_y_bar: float, ap):
+    """Return d/dt (l_x_bar, l_y_bar) = k (l_x - l_x_bar, |l_y| - l_y_bar) [m/s]."""
+    l_x, l_y = distances(t_l, t_r)
+    return ap.lx_filter_rate * (l_x - l_x_bar), ap.lx_filter_rate * (abs(l_y) - l_y_bar)
 
 
 @jitable
-def l_x_bar_step(t_l, t_r, l_x_bar: float, dt: float, ap) -> float:
-    """Return l_x_bar [m] after dt [s] with the fix held (exact discretisation)."""
-    l_x, _ = distances(t_l, t_r)
-    return l_x_bar + (1.0 - math.exp(-ap.lx_filter_rate * dt)) * (l_x - l_x_bar)
+def l_bar_step(t_l, t_r, l_x_bar: float, l_y_bar: float, dt: float, ap):
+    """Return (l_x_bar, l_y_bar) [m] after dt [s] with the fix held (exact discretisation)."""
+    l_x, l_y = distances(t_l, t_r)
+    g = 1.0 - math.exp(-ap.lx_filter_rate * dt)
+    return l_x_bar + g * (l_x - l_x_bar), l_y_bar + g * (abs(l_y) - l_y_bar)
 
 
 @jitable
-def hand_over(l_x_bar: float, ap) -> bool:
-    """Return whether homing ends: the filtered l_x [m] has reached staging_distance."""
-    return l_x_bar >= ap.staging_distance
+def hand_over(l_x_bar: float, l_y_bar: float, ap) -> bool:
+    """Return whether homing ends: l_x_bar >= staging_distance, l_y_bar <= lateral [m]."""
+    return l_x_bar >= ap.staging_distance and l_y_bar <= ap.handover_lateral

@@ -24,17 +24,18 @@ from numba.core import config as numba_config
 import numpy as np
 
 from .actuation import applied, filter_rate
-from .approach import choose_side, hand_over, homing_law, l_x_bar_rate
+from .approach import choose_side, hand_over, homing_law, l_bar_rates
 from .jit import as_tuple, is_choice
+from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
 from .stage1 import stage1_law
 from .stage2 import distances, profile_at, profile_duration, stage2_law
-from .usbl import dock_position, measure, NOISE_COLS, noise_table, range_to_dock
+from .usbl import baseline, dock_position, measure, NOISE_COLS, noise_table, range_to_dock
 from .vehicle import dynamics
 
 # numba's cache checks this file only, not the core modules compiled into the kernels:
 # cache them in a folder named after a hash of all the sources they are built from.
-SOURCES = ('actuation', 'approach', 'batch', 'geometry', 'jit', 'params', 'stage1',
-           'stage2', 'usbl', 'vehicle')
+SOURCES = ('actuation', 'approach', 'batch', 'fixes', 'geometry', 'jit', 'observer',
+           'params', 'stage1', 'stage2', 'usbl', 'vehicle')
 
 
 def _cache_dir() -> str:
@@ -52,7 +53,7 @@ if not _USER_CACHE_DIR:  # NUMBA_CACHE_DIR, when set, wins
 
 # Stage codes, as simulate.STAGE_CODE.
 STAGE1, STAGE2, DOCKED, FAULT, HOMING = 1, 2, 3, 5, 6
-NX = 16  # augmented state, as simulate._Continuous
+NX = 20  # augmented state, as simulate._Continuous
 EVENT_TOL = 1e-5  # [s] as simulate.EVENT_TOL
 EVENTS = ('t_handover', 't_switch', 't_dock', 't_end', 'stage', 'crossings',
           'crossing_stage')
@@ -97,10 +98,21 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
 
 
 @njit(cache=True)
+def _sense(X, s, nz):
+    """Return (what the laws see, the raw measurement) (simulate._Continuous.sense)."""
+    m = measure(X, s, nz)
+    if not observer_on(s.usbl):
+        return m, m
+    return estimate((X[17], X[18], X[19]), m, s.usbl, baseline(s.station)), m
+
+
+@njit(cache=True)
 def _deriv(X, t, stage, side, prof, nz, s, out):
     """Write the augmented X_dot into out; return (tau, measurement) (simulate._Continuous)."""
-    m = measure(X, s, nz)
+    m, m_raw = _sense(X, s, nz)
     out[:] = 0.0
+    if observer_on(s.usbl):
+        out[17], out[18], out[19] = observer_rates((X[17], X[18], X[19]), m_raw, t, s.usbl)
     tau_cmd = (0.0, 0.0, 0.0)
     if stage == STAGE1:
         a = stage1_law(m.t_l, m.t_r, m.u, m.v, m.w, s.stage1, s.vehicle)
@@ -108,7 +120,7 @@ def _deriv(X, t, stage, side, prof, nz, s, out):
     elif stage == HOMING:
         a = homing_law(m.t_l, m.t_r, m.u, m.v, m.w, side, s.stage1, s.vehicle, s.approach)
         tau_cmd = (a.tau_u, 0.0, a.tau_w)
-        out[15] = l_x_bar_rate(m.t_l, m.t_r, X[15], s.approach)
+        out[15], out[16] = l_bar_rates(m.t_l, m.t_r, X[15], X[16], s.approach)
     elif stage == STAGE2:
         b = stage2_law(m.t_l, m.t_r, m.u, m.v, m.w, X[6:10], X[10:12],
                        profile_at(prof[0], prof[1], prof[2], t), s.stage2, s.vehicle)
@@ -157,15 +169,15 @@ def _rk4(X, t, h, stage, side, prof, nz, s, k1, w):
 @njit(cache=True)
 def _locate(X, t, h, stage, side, prof, nz, s, k1, thr, w):
     """Return (h*, X(t + h*)) where the range crosses thr (simulate._Continuous.locate)."""
-    a, fa = 0.0, _range(X, measure(X, s, nz), s) - thr
+    a, fa = 0.0, _range(X, _sense(X, s, nz)[0], s) - thr
     b = h
     Xb = _rk4(X, t, b, stage, side, prof, nz, s, k1, w)
-    fb = _range(Xb, measure(Xb, s, nz), s) - thr
+    fb = _range(Xb, _sense(Xb, s, nz)[0], s) - thr
     for _ in range(60):
         c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
         Xc = _rk4(X, t, c, stage, side, prof, nz, s, k1, w)
-        fc = _range(Xc, measure(Xc, s, nz), s) - thr
+        fc = _range(Xc, _sense(Xc, s, nz)[0], s) - thr
         if fc > 0.0:
             a, fa = c, fc
         else:
@@ -212,6 +224,9 @@ def run_one(x0, table, s, rec_every, traj, events, final):
     X[6], X[7], X[8], X[9] = (k_psi * s.vehicle.D_u, k_psi * s.vehicle.D_uu,
                               k_psi * s.vehicle.D_v, k_psi * s.vehicle.D_vv)
     X[10], X[11] = k_psi * s.vehicle.D_w, k_psi * s.vehicle.D_ww
+    m0 = measure(X, s, table[0])
+    X[16] = abs(distances(m0.t_l, m0.t_r)[1])  # l_y_bar(0): the first fix
+    X[17], X[18], X[19] = from_fixes(m0.t_l, m0.t_r)
     stage = HOMING if is_choice(s.approach.mode, 'anywhere') else STAGE1
     side, prof = 0.0, (0.0, 0.0, 1.0)
     t_hand, t_switch, t_dock = np.nan, np.nan, np.nan
@@ -224,10 +239,10 @@ def run_one(x0, table, s, rec_every, traj, events, final):
     while True:
         nz = _noise_at(table, t, rate)
         if stage == HOMING:
-            m = measure(X, s, nz)
-            if side == 0.0:
+            m = _sense(X, s, nz)[0]
+            if side == 0.0 or t < s.approach.side_settle:
                 side = choose_side(m.t_l, m.t_r)
-            if hand_over(X[15], s.approach):
+            if hand_over(X[15], X[16], s.approach):
                 stage, t_hand = STAGE1, t
         k1 = np.empty(NX)
         tau, m = _deriv(X, t, stage, side, prof, nz, s, k1)
@@ -236,7 +251,7 @@ def run_one(x0, table, s, rec_every, traj, events, final):
         if have_prev and rng <= thr and stage != HOMING:
             h_e, X = _locate(Xp, tp, hp, stage, side, prof, nzp, s, k1p, thr, work)
             t = tp + h_e
-            m_e = measure(X, s, nzp)
+            m_e = _sense(X, s, nzp)[0]
             if stage == STAGE1:
                 stage, t_switch = STAGE2, t
                 l0 = distances(m_e.t_l, m_e.t_r)[0]

@@ -10,12 +10,13 @@ from dataclasses import dataclass, replace  # noqa: F401 (replace re-exported)
 
 from . import actuation
 from . import approach
+from . import observer
 from . import supervisor as sup
 from .params import Scenario
 from .stage1 import stage1_law
 from .stage2 import distances, initial_estimates, Profile, stage2_law
 from .supervisor import Stage, SupervisorState
-from .usbl import Measurement, range_to_dock
+from .usbl import baseline, Measurement, range_to_dock
 from .vehicle import psi_v_true, psi_w_true
 
 ZERO3 = (0.0, 0.0, 0.0)
@@ -33,6 +34,8 @@ class ControllerState:
     tau_last: tuple = ZERO3  # last applied command
     side: float = 0.0  # homing side sigma (+1/-1), 0 until the first fix (mode anywhere)
     l_x_bar: float = 0.0  # [m] low-passed l_x of the homing hand-over (mode anywhere)
+    l_y_bar: float = 0.0  # [m] low-passed |l_y| of the hand-over, from the first fix
+    obs: tuple | None = None  # station observer: t, c_x, c_y, b, u, v, w, t_start (SI)
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,7 @@ class Output:
     tau: tuple  # [N, N, N m] applied (saturated, filtered)
     terms: object  # Stage1Terms, Stage2Terms or None
     range_m: float  # [m] measured range to the dock
+    m: Measurement  # what the laws saw (the station observer's fixes when it runs)
 
 
 def initial_state(s: Scenario, started: bool = False, t: float = 0.0) -> ControllerState:
@@ -92,13 +96,37 @@ def advance_stage(cs: ControllerState, range_m: float, m: Measurement, t: float,
 
 
 def advance_homing(cs: ControllerState, m: Measurement, t: float, s: Scenario):
-    """Return the state of the homing leg: side from the first fix, one-shot hand-over."""
+    """Return the state of the homing leg: side settled at the start, one-shot hand-over."""
     if cs.side == 0.0:
+        cs = replace(cs, side=approach.choose_side(m.t_l, m.t_r),
+                     l_y_bar=abs(distances(m.t_l, m.t_r)[1]))
+    elif t - (cs.sup.t_start or 0.0) < s.approach.side_settle:
         cs = replace(cs, side=approach.choose_side(m.t_l, m.t_r))
-    if approach.hand_over(cs.l_x_bar, s.approach):
-        why = f'l_x_bar {cs.l_x_bar:.2f} m >= staging_distance {s.approach.staging_distance} m'
+    if approach.hand_over(cs.l_x_bar, cs.l_y_bar, s.approach):
+        why = (f'l_x_bar {cs.l_x_bar:.2f} m >= staging_distance '
+               f'{s.approach.staging_distance} m, l_y_bar {cs.l_y_bar:.2f} m <= '
+               f'handover_lateral {s.approach.handover_lateral} m')
         cs = replace(cs, sup=sup.hand_over(cs.sup, t, why))
     return cs
+
+
+def observe(cs: ControllerState, m: Measurement, t: float, s: Scenario):
+    """
+    Return (state, measurement) after the station observer has seen m at t [s].
+
+    The observer starts from the fixes at its first step, and starts again from them
+    after a gap longer than safety.usbl_timeout (a safe state stops the steps).
+    """
+    o = cs.obs
+    h = -1.0 if o is None else t - o[0]
+    if 0.0 <= h <= s.safety.usbl_timeout:
+        t0 = o[7]
+        x = observer.step(o[1:4], m, h, o[4:7], t - t0, s.usbl)
+    else:
+        t0 = t
+        x = observer.from_fixes(m.t_l, m.t_r)
+    cs = replace(cs, obs=(t, *x, m.u, m.v, m.w, t0))
+    return cs, observer.estimate(x, m, s.usbl, baseline(s.station))
 
 
 def step(cs: ControllerState, m: Measurement, t: float, dt: float, s: Scenario,
@@ -106,9 +134,13 @@ def step(cs: ControllerState, m: Measurement, t: float, dt: float, s: Scenario,
     """
     Run one controller period of dt [s] at time t [s]; return (new state, Output).
 
+    m is the measurement at t; with the station observer on (usbl.observer_rate or
+    observer_bearing_rate > 0) the laws and the supervisor see its estimate instead.
     range_m overrides the measured range for the supervisor (supervisor.range_source
     'true' in simulation).
     """
+    if observer.enabled(s.usbl):
+        cs, m = observe(cs, m, t, s)
     r = range_to_dock(m.t_l, m.t_r)
     cs = advance_stage(cs, r if range_m is None else range_m, m, t, s)
     stage = cs.sup.stage
@@ -121,6 +153,6 @@ def step(cs: ControllerState, m: Measurement, t: float, dt: float, s: Scenario,
         pw = tuple(p + dt * d for p, d in zip(cs.psi_hat_w, terms.psi_hat_w_dot))
         cs = replace(cs, psi_hat_v=pv, psi_hat_w=pw)
     elif stage == Stage.HOMING:
-        cs = replace(cs, l_x_bar=approach.l_x_bar_step(m.t_l, m.t_r, cs.l_x_bar, dt,
-                                                       s.approach))
-    return replace(cs, y=y, tau_last=tau), Output(tau_cmd, tau, terms, r)
+        lx, ly = approach.l_bar_step(m.t_l, m.t_r, cs.l_x_bar, cs.l_y_bar, dt, s.approach)
+        cs = replace(cs, l_x_bar=lx, l_y_bar=ly)
+    return replace(cs, y=y, tau_last=tau), Output(tau_cmd, tau, terms, r, m)

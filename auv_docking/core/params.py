@@ -163,8 +163,12 @@ class Approach:
                                      hi=1000.0)
     staging_distance: float = positive(60.0, 'm', 'l_x ahead of the dock that ends homing',
                                        hi=1000.0)
-    lx_filter_rate: float = positive(0.2, '1/s', 'bandwidth of the hand-over l_x filter',
+    lx_filter_rate: float = positive(0.2, '1/s', 'bandwidth of the hand-over l_x, l_y filter',
                                      hi=100.0)
+    side_settle: float = nonneg(5.0, 's', 'homing side follows the fixes this long after the '
+                                'start, then is fixed (0 = the first fix)', hi=600.0)
+    handover_lateral: float = positive(50.0, 'm', 'largest filtered |l_y| at which homing '
+                                       'ends (> lateral_offset)', hi=1000.0)
 
 
 @dataclass(frozen=True)
@@ -199,6 +203,11 @@ class Usbl:
                                     'anyway (re-acquisition)', lo=1, hi=1000)
     fix_gain: float = param(1.0, '', 'controller: weight of a new fix against its '
                             'prediction (1 = take the fix as it is)', lo=0.01, hi=1.0)
+    observer_rate: float = nonneg(0.0, '1/s', 'controller: station observer bandwidth of '
+                                  'the midpoint (0 = the fixes as they are)', hi=100.0)
+    observer_bearing_rate: float = nonneg(0.0, '1/s', 'controller: station observer '
+                                          'bandwidth of the baseline direction (0 = as '
+                                          'measured)', hi=100.0)
 
 
 @dataclass(frozen=True)
@@ -375,6 +384,10 @@ def _check_approach(s: Scenario) -> None:
         raise ParameterError(
             f'approach.lateral_offset = {s.approach.lateral_offset} must exceed half the '
             f'transponder baseline ({half} m): the homing path would cross the station')
+    if s.approach.handover_lateral <= s.approach.lateral_offset:
+        raise ParameterError(
+            f'approach.handover_lateral = {s.approach.handover_lateral} must exceed '
+            f'approach.lateral_offset = {s.approach.lateral_offset}: homing would never end')
     if s.approach.staging_distance <= s.supervisor.switch_range:
         raise ParameterError(
             f'approach.staging_distance = {s.approach.staging_distance} must exceed '

@@ -166,8 +166,8 @@ class ControllerRuntime:
             self.faults = ('numerical',)
             return StepResult(SAFE_WRENCH, None, self.faults, m)
         self.cs = cs
-        self._check_overshoot(m, t)
-        return StepResult(out.tau, out, (), m)
+        self._check_overshoot(out.m, t)
+        return StepResult(out.tau, out, (), out.m)
 
     def _check_overshoot(self, m: Measurement, t: float):
         sf = self.s.safety

@@ -15,13 +15,13 @@ import time
 
 import numpy as np
 
-from . import actuation, approach, controller
+from . import actuation, approach, controller, observer
 from .params import Scenario
 from .runtime import ControllerRuntime
 from .stage1 import alpha_1, stage1_law, Stage1Terms
 from .stage2 import distances, stage2_law, Stage2Terms
 from .supervisor import ACTIVE, Stage
-from .usbl import dock_position, measure, noise_row, noise_table, range_to_dock
+from .usbl import baseline, dock_position, measure, noise_row, noise_table, range_to_dock
 from .usbl_sim import UsblSimulator
 from .vehicle import dynamics
 
@@ -97,9 +97,10 @@ def log_row(t, x, tau_cmd, tau, stage, rng, terms, l_xd, pv, pw, m):
 
 class _Continuous:
     """
-    The augmented ODE of continuous mode: plant, estimates, filter, hand-over filter.
+    The augmented ODE of continuous mode: plant, estimates, filters, station observer.
 
-    X = [x (6), psi_hat_v (4), psi_hat_w (2), actuation filter y (3), l_x_bar].
+    X = [x (6), psi_hat_v (4), psi_hat_w (2), actuation filter y (3), l_x_bar, l_y_bar,
+    observer c_x, c_y, b (core.observer; constant when it is off)].
     """
 
     def __init__(self, s: Scenario, noise):
@@ -108,20 +109,30 @@ class _Continuous:
         self.dock = dock_position(s.station)
         self.current = (s.current.x, s.current.y)
         self.filter_on = s.actuation.filter_cutoff > 0.0
+        self.observer_on = observer.enabled(s.usbl)
+        self.L_t = baseline(s.station)
+
+    def sense(self, xl, nz):
+        """Return (what the laws see, the raw measurement) at augmented state xl."""
+        m = measure(xl, self.s, nz)
+        if not self.observer_on:
+            return m, m
+        return observer.estimate(xl[17:20], m, self.s.usbl, self.L_t), m
 
     def range_of(self, X, nz) -> float:
         """Return the range the supervisor decides on."""
         if self.s.supervisor.range_source == 'true':
             return math.hypot(X[0] - self.dock[0], X[1] - self.dock[1])
-        m = measure(X, self.s, nz)
+        m = self.sense(X.tolist(), nz)[0]
         return range_to_dock(m.t_l, m.t_r)
 
     def deriv(self, X, t, stage, cs, nz):
         """Return (X_dot, tau_cmd, tau, terms, measurement) for augmented state X."""
         xl = X.tolist()
         s = self.s
-        m = measure(xl, s, nz)
-        dl = 0.0
+        m, m_raw = self.sense(xl, nz)
+        do = observer.rates(xl[17:20], m_raw, t, s.usbl) if self.observer_on else (0.0,) * 3
+        dl = (0.0, 0.0)
         if stage is Stage.STAGE1:
             terms = stage1_law(m.t_l, m.t_r, m.u, m.v, m.w, s.stage1, s.vehicle)
             tau_cmd = (terms.tau_u, 0.0, terms.tau_w)
@@ -131,7 +142,7 @@ class _Continuous:
                                         s.vehicle, s.approach)
             tau_cmd = (terms.tau_u, 0.0, terms.tau_w)
             dp = (0.0,) * 6
-            dl = approach.l_x_bar_rate(m.t_l, m.t_r, xl[15], s.approach)
+            dl = approach.l_bar_rates(m.t_l, m.t_r, xl[15], xl[16], s.approach)
         elif stage is Stage.STAGE2:
             terms = stage2_law(m.t_l, m.t_r, m.u, m.v, m.w, xl[6:10], xl[10:12],
                                cs.profile.at(t), s.stage2, s.vehicle)
@@ -144,7 +155,7 @@ class _Continuous:
         tau = actuation.applied(tau_cmd, y, filtering, s.actuation)
         dx = dynamics(xl, tau, s.vehicle, self.current)
         dy = actuation.filter_rate(tau_cmd, y, s.actuation) if filtering else (0.0,) * 3
-        return np.array((*dx, *dp, *dy, dl)), tau_cmd, tau, terms, m
+        return np.array((*dx, *dp, *dy, *dl, *do)), tau_cmd, tau, terms, m
 
     def range_from(self, X, m) -> float:
         """Return the supervisor's range given the state and its measurement."""
@@ -213,8 +224,12 @@ def _run_continuous(s: Scenario):
     noise = noise_table(s.noise, s.sim.t_max)
     ode = _Continuous(s, noise)
     cs = controller.initial_state(s, started=True)
-    X = np.array(_initial_x(s) + list(cs.psi_hat_v) + list(cs.psi_hat_w) + [0.0] * 3
-                 + [cs.l_x_bar])
+    x0 = _initial_x(s)
+    nz0 = noise_row(noise, 0.0, s.noise.rate_hz) if s.noise.enabled else None
+    m0 = measure(x0, s, nz0)
+    X = np.array(x0 + list(cs.psi_hat_v) + list(cs.psi_hat_w) + [0.0] * 3
+                 + [cs.l_x_bar, abs(distances(m0.t_l, m0.t_r)[1])]
+                 + list(observer.from_fixes(m0.t_l, m0.t_r)))
     dt, t, rate = s.sim.dt, 0.0, s.noise.rate_hz
     log = _new_log(int(math.ceil(s.sim.t_max / dt)) + 4)
     k = 0
@@ -222,8 +237,9 @@ def _run_continuous(s: Scenario):
     while True:
         nz = noise_row(noise, t, rate) if s.noise.enabled else None
         if cs.sup.stage == Stage.HOMING:  # side on the first fix; hand-over on step bounds
-            m = measure(X.tolist(), s, nz)
-            cs = controller.advance_homing(controller.replace(cs, l_x_bar=X[15]), m, t, s)
+            m = ode.sense(X.tolist(), nz)[0]
+            cs = controller.advance_homing(
+                controller.replace(cs, l_x_bar=X[15], l_y_bar=X[16]), m, t, s)
         stage = cs.sup.stage
         k1, tau_cmd, tau, terms, m = ode.deriv(X, t, stage, cs, nz)
         rng = ode.range_from(X, m)
@@ -232,7 +248,7 @@ def _run_continuous(s: Scenario):
             Xp, tp, hp, k1p, nzp = prev
             h_e, X = ode.locate(Xp, tp, hp, stage, cs, nzp, k1p, thr)
             t = tp + h_e
-            m_e = measure(X.tolist(), s, nzp)
+            m_e = ode.sense(X.tolist(), nzp)[0]
             cs = controller.advance_stage(cs, thr, m_e, t, s)
             if cs.sup.stage == Stage.STAGE2:
                 X[12:15] = cs.tau_last  # bumpless filter start

@@ -1,0 +1,115 @@
+"""
+Station observer (ours): the transponder fixes filtered through the vehicle's kinematics.
+
+Section 4's noise, 1 m on each transponder of a 2 m baseline, turns the measured
+station axes by tens of degrees from one fix to the next: the measured l_x at 25 m is
+off by metres, the stage-2 profile starts from that value, and near the dock the
+noisy range lets the vehicle run through the station. The station is rigid and fixed
+in the world, so seen from the body its midpoint t_s = (t_l + t_r)/2 moves as
+    t_s_dot = -S(w) t_s - v                 (as each transponder, core.fixes)
+and its baseline t_l - t_r = L_t (cos b, sin b) only turns:  b_dot = -w.
+A constant-gain observer on these exact kinematics, fed with the latest fixes
+(t_s_m, b_m), body velocities (u, v, w) and the known baseline L_t:
+    c_dot = -S(w) c - v + k_c (t_s_m - c)
+    b_dot = -w + k_b wrap(b_m - b)
+    t_l = c + (L_t/2) e(b),  t_r = c - (L_t/2) e(b),  e(b) = (cos b, sin b).
+With exact fixes and velocities the errors obey e_c_dot = -S(w) e_c - k_c e_c and
+e_b_dot = -k_b e_b (|e_b| < pi): they decay at k_c and k_b and stay zero from an exact
+start, so noise-free runs do not change. With noise the midpoint averages over about
+1/k_c seconds and the bearing over 1/k_b seconds, while the velocities carry the
+estimate between fixes (no lag from the motion). Only the USBL fixes and the body
+velocities are used, as by the laws themselves.
+
+Start: a constant gain would remember the first fix (tens of degrees off) for 1/k
+seconds. The gain starts as that of the running mean of the fixes since the start,
+k(tau) = max(k, 1 / (tau + TAU0)) at tau seconds after it (the first fix counting as
+TAU0 of fixes), and settles to k after 1/k - TAU0: a Kalman filter's start from an
+unknown state, with its steady gain thereafter.
+
+A rate of 0 leaves that part as measured; both 0 (the default) is the paper (off).
+Continuous mode integrates (c, b) with the plant (simulate, core.batch); the discrete
+controller (controller.step) propagates (c, b) exactly over its period h with the
+velocity averaged over the period, then blends with g = 1 - exp(-k(tau) h), the exact
+solution of the correction for a fix held over h.
+"""
+
+import math
+
+from .fixes import propagate
+from .jit import jitable
+from .usbl import Measurement
+
+NOBS = 3  # observer state: c_x, c_y [m], b [rad]
+TAU0 = 0.1  # [s] weight of the first fix in the running mean of the start
+
+
+@jitable
+def enabled(u) -> bool:
+    """Return whether the observer runs (u: the usbl parameter section)."""
+    return u.observer_rate > 0.0 or u.observer_bearing_rate > 0.0
+
+
+@jitable
+def gain(k: float, tau: float) -> float:
+    """Return the observer gain k(tau) = max(k, 1/(tau + TAU0)) [1/s] tau [s] after start."""
+    return max(k, 1.0 / (max(tau, 0.0) + TAU0))
+
+
+@jitable
+def wrap(a: float) -> float:
+    """Return the angle a [rad] wrapped to [-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+@jitable
+def from_fixes(t_l, t_r):
+    """Return the observer state (c_x, c_y, b) of a pair of fixes [m]."""
+    return (0.5 * (t_l[0] + t_r[0]), 0.5 * (t_l[1] + t_r[1]),
+            math.atan2(t_l[1] - t_r[1], t_l[0] - t_r[0]))
+
+
+@jitable
+def estimate(o, m, u, L_t: float):
+    """
+    Return the Measurement the laws see: the observer's fixes, m's velocities.
+
+    o = (c_x, c_y, b); a part whose rate is 0 is taken from the fixes of m as they are.
+    """
+    if u.observer_rate > 0.0:
+        cx, cy = o[0], o[1]
+    else:
+        cx, cy = 0.5 * (m.t_l[0] + m.t_r[0]), 0.5 * (m.t_l[1] + m.t_r[1])
+    if u.observer_bearing_rate > 0.0:
+        b = o[2]
+    else:
+        b = math.atan2(m.t_l[1] - m.t_r[1], m.t_l[0] - m.t_r[0])
+    hx, hy = 0.5 * L_t * math.cos(b), 0.5 * L_t * math.sin(b)
+    return Measurement((cx + hx, cy + hy), (cx - hx, cy - hy), m.u, m.v, m.w)
+
+
+@jitable
+def rates(o, m, tau: float, u):
+    """Return (c_x_dot, c_y_dot, b_dot) at tau [s] after the start; fixes, velocities m."""
+    s = from_fixes(m.t_l, m.t_r)
+    kc, kb = gain(u.observer_rate, tau), gain(u.observer_bearing_rate, tau)
+    # -S(w) c = (w c_y, -w c_x)
+    return (m.w * o[1] - m.u + kc * (s[0] - o[0]),
+            -m.w * o[0] - m.v + kc * (s[1] - o[1]),
+            -m.w + kb * wrap(s[2] - o[2]))
+
+
+def step(o, m, h: float, vel, tau: float, u):
+    """
+    Return the observer state after a period of h [s] ending with the fixes of m.
+
+    vel = (u, v, w) at the start of the period; the propagation uses the average of it
+    and m's velocities (second order in h). tau [s]: time since the start at the end of
+    the period.
+    """
+    ua, va, wa = 0.5 * (vel[0] + m.u), 0.5 * (vel[1] + m.v), 0.5 * (vel[2] + m.w)
+    cx, cy = propagate((o[0], o[1]), h, ua, va, wa)
+    b = o[2] - wa * h
+    s = from_fixes(m.t_l, m.t_r)
+    gc = 1.0 - math.exp(-gain(u.observer_rate, tau) * h)
+    gb = 1.0 - math.exp(-gain(u.observer_bearing_rate, tau) * h)
+    return (cx + gc * (s[0] - cx), cy + gc * (s[1] - cy), wrap(b + gb * wrap(s[2] - b)))
