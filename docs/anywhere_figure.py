@@ -23,11 +23,11 @@ STARTS = [(10.0, -100.0, 90.0), (-100.0, 10.0, 150.0), (120.0, -60.0, 180.0),
 
 def main():
     """Draw the two panels and save the figure."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 6), sharex=True, sharey=True)
+    fig, axes = plt.subplots(1, 3, figsize=(18, 6.4), sharex=True, sharey=True)
     x0 = np.array([[x, y, math.radians(yaw), 1.0, 0.0, 0.0] for x, y, yaw in STARTS])
-    for ax, cfg in zip(axes, ('paper.yaml', 'anywhere.yaml')):
+    for ax, cfg in zip(axes, ('paper.yaml', 'anywhere.yaml', 'anywhere_noisy.yaml')):
         s = load_scenario(cfg)
-        b = simulate_batch(s, x0, [0] * len(STARTS), rec_every=50)
+        b = simulate_batch(s, x0, list(range(1, len(STARTS) + 1)), rec_every=50)
         for i in range(len(STARTS)):
             tr = b['traj'][i]
             ok = b['stage'][i] == 3
@@ -36,15 +36,20 @@ def main():
         ax.plot([-1, 1], [0, 0], 'rx', ms=8, mew=2)
         ax.add_patch(plt.Circle((0, 0), s.supervisor.switch_range, fill=False, ls='--',
                                 color='0.5'))
-        if cfg == 'anywhere.yaml':
-            w, d = s.approach.lateral_offset, s.approach.staging_distance
+        if s.approach.mode == 'anywhere':
+            ap = s.approach
+            w, d, lat = ap.lateral_offset, ap.staging_distance, ap.handover_lateral
             for sgn in (-1, 1):
                 ax.axvline(sgn * w, color='tab:blue', ls=':', lw=1)
-            ax.axhline(d, color='tab:blue', ls='-.', lw=1)
+            ax.add_patch(plt.Rectangle((-lat, d), 2 * lat, 160 - d, color='tab:blue',
+                                       alpha=0.08))
             ax.text(w + 2, -140, 'homing paths b = +-w', color='tab:blue', fontsize=8)
-            ax.text(-150, d + 3, 'hand-over: filtered l_x = staging_distance',
-                    color='tab:blue', fontsize=8)
-        ax.set_title(f'approach.mode {s.approach.mode}: green docked, red not')
+            ax.text(-lat + 2, 157, 'hand-over region: l_x >= staging_distance,\n'
+                    '|l_y| <= handover_lateral (filtered)', color='tab:blue', fontsize=8,
+                    va='top')
+        noise = 'Section 4 noise, station observer' if s.noise.enabled else 'noise-free'
+        ax.set_title(f'{cfg}: mode {s.approach.mode}, {noise}\ngreen docked, red not',
+                     fontsize=10)
         ax.set_xlim(-160, 160)
         ax.set_ylim(-160, 160)
         ax.set_aspect('equal')
