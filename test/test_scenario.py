@@ -102,19 +102,10 @@ def test_signal_mid_run_closes_the_bag(tmp_path, sig):
     assert len(data['cmd/wrench'].messages) > 100
 
 
-def test_anywhere_mode_docks_through_the_nodes_like_offline():
-    """Check approach.mode anywhere (homing leg) through the node graph, against offline."""
-    s = load_scenario('anywhere.yaml', ['sim.control_rate_hz=20.0'])
-    ref = simulate(s).summary()
-    summ = run_scenario(s, domain_id=next_domain_id())
-    assert ref['docked'] and summ['docked'], summ
-    assert summ['t_switch'] == pytest.approx(ref['t_switch'], abs=0.1)
-    assert summ['t_dock'] == pytest.approx(ref['t_dock'], abs=0.1)
-
-
-def test_noisy_anywhere_through_the_nodes_matches_offline():
-    """The station observer and the hand-over rules run in the node as offline (ZOH)."""
-    s = load_scenario('anywhere_noisy.yaml', ['sim.control_rate_hz=20.0'])
+@pytest.mark.parametrize('cfg', ['anywhere.yaml', 'anywhere_noisy.yaml'])
+def test_anywhere_mode_docks_through_the_nodes_like_offline(cfg):
+    """Check mode anywhere (homing, station observer with noise) through the nodes, vs ZOH."""
+    s = load_scenario(cfg, ['sim.control_rate_hz=20.0'])
     ref = simulate(s).summary()
     summ = run_scenario(s, domain_id=next_domain_id())
     assert ref['docked'] and summ['docked'], summ
