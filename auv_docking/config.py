@@ -15,6 +15,7 @@ Blocks for named nodes hold node-only parameters and are ignored offline.
 from dataclasses import asdict
 import os
 from pathlib import Path
+import re
 import sys
 
 import yaml
@@ -23,6 +24,7 @@ from .core.params import (ParameterError, Scenario, scenario_from_flat, scenario
                           SECTIONS)
 
 PACKAGE = 'auv_docking'
+_FLOAT = re.compile(r'[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+')  # exponent, no dot: 1e-6
 
 
 def config_dirs():
@@ -74,9 +76,12 @@ def parse_overrides(items) -> dict:
         if not sep or '.' not in key:
             raise ParameterError(f'--set {item!r}: expected section.key=value')
         try:
-            out[key.strip()] = yaml.safe_load(text)
+            value = yaml.safe_load(text)
         except yaml.YAMLError:
             raise ParameterError(f'--set {item!r}: value is not valid YAML') from None
+        if isinstance(value, str) and _FLOAT.fullmatch(value.strip()):
+            value = float(value)  # YAML 1.1 reads 1e-6 (no dot) as a string
+        out[key.strip()] = value
     return out
 
 

@@ -86,3 +86,12 @@ def test_check_gains_holds_for_a_small_K1_and_never_raises():
     assert rep['all_hold'] is True
     big = check_gains(PAPER.with_values({'stage1.K1': 1e3, 'stage1.V_d': 10.0}))
     assert big['all_hold'] is False
+
+
+def test_set_reads_exponent_numbers_yaml_leaves_as_strings():
+    from auv_docking.config import load_scenario, parse_overrides
+    assert parse_overrides(['supervisor.dock_range=1e-6']) == {'supervisor.dock_range': 1e-6}
+    assert parse_overrides(['a.b=2.5E+1', 'a.c=abc', 'a.d=1e']) == {
+        'a.b': 25.0, 'a.c': 'abc', 'a.d': '1e'}
+    assert load_scenario('paper.yaml', ['supervisor.dock_range=1e-3']).supervisor.dock_range \
+        == 1e-3

@@ -6,6 +6,7 @@ wall time and the baseline measured in the same process: the plain per-run Pytho
 simulator (`simulate`) on a few of the same starts, extrapolated to the campaign.
 
     python test/benchmarks/bench_montecarlo.py [--runs 1000] [--workers 2] [--config ..]
+        [--no-stop]   (every run simulates the whole t_max: the issue's 1,000 x 600 s)
 """
 
 import argparse
@@ -43,8 +44,11 @@ def main():
     p.add_argument('--runs', type=int, default=1000)
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--baseline-runs', type=int, default=3)
+    p.add_argument('--no-stop', action='store_true',
+                   help='worst case: no run stops at the dock (dock_range 1 um), so every '
+                        'run simulates the whole t_max')
     a = p.parse_args()
-    s = load_scenario(a.config)
+    s = load_scenario(a.config, ['supervisor.dock_range=1e-6'] if a.no_stop else [])
     t0 = time.perf_counter()
     run_campaign(s, 1, 0, (60.0, 150.0), workers=1)
     print(f'compile / cache load : {time.perf_counter() - t0:.2f} s (numba, cache=True)')
@@ -53,7 +57,8 @@ def main():
     wall = time.perf_counter() - t0
     summ = summarize(c)
     sim_total = float(c.results['t_end'].sum())
-    print(f'campaign             : {a.runs} runs ({a.config}, t_max {s.sim.t_max:g} s, '
+    print(f'campaign             : {a.runs} runs ({a.config}{", no stop" if a.no_stop else ""}, '
+          f't_max {s.sim.t_max:g} s, '
           f'{a.workers} workers) in {wall:.2f} s wall; {sim_total:.0f} s simulated, '
           f'{summ["docked"]} docked')
     per_sim_s, sim_b = baseline(s, a.runs, a.baseline_runs)
