@@ -223,3 +223,10 @@ def test_observer_parameters_validated():
     s = load_scenario('paper.yaml')
     assert not observer.enabled(s.usbl)  # the paper: off by default
     assert replace(s.usbl, observer_bearing_rate=0.1).observer_bearing_rate == 0.1
+
+
+def test_wrap():
+    for a in (0.3, -2.9, 3.0 * math.pi / 2, -7.0, 100.0):
+        w = observer.wrap(a)
+        assert -math.pi <= w < math.pi and math.sin(w) == pytest.approx(math.sin(a)) \
+            and math.cos(w) == pytest.approx(math.cos(a))

@@ -147,8 +147,8 @@ def _range(X, m, s):
 
 
 @njit(cache=True)
-def _rk4(X, t, h, stage, side, prof, nz, s, k1, w):
-    """Return X after one RK4 step of h [s] (simulate._Continuous.rk4); w: 4 x NX work."""
+def _rk4(X, t, h, stage, side, prof, nz, s, k1, w, Xn):
+    """Write X after one RK4 step of h [s] into Xn, return it; w: 4 x NX work."""
     hh = 0.5 * h
     xt, k2, k3, k4 = w[0], w[1], w[2], w[3]
     for i in range(NX):
@@ -160,7 +160,6 @@ def _rk4(X, t, h, stage, side, prof, nz, s, k1, w):
     for i in range(NX):
         xt[i] = X[i] + h * k3[i]
     _deriv(xt, t + h, stage, side, prof, nz, s, k4)
-    Xn = np.empty(NX)
     for i in range(NX):
         Xn[i] = X[i] + (((k2[i] + k3[i]) * 2.0 + k1[i]) + k4[i]) * (h / 6.0)
     return Xn
@@ -171,12 +170,12 @@ def _locate(X, t, h, stage, side, prof, nz, s, k1, thr, w):
     """Return (h*, X(t + h*)) where the range crosses thr (simulate._Continuous.locate)."""
     a, fa = 0.0, _range(X, _sense(X, s, nz)[0], s) - thr
     b = h
-    Xb = _rk4(X, t, b, stage, side, prof, nz, s, k1, w)
+    Xb = _rk4(X, t, b, stage, side, prof, nz, s, k1, w, np.empty(NX))
     fb = _range(Xb, _sense(Xb, s, nz)[0], s) - thr
     for _ in range(60):
         c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
-        Xc = _rk4(X, t, c, stage, side, prof, nz, s, k1, w)
+        Xc = _rk4(X, t, c, stage, side, prof, nz, s, k1, w, np.empty(NX))
         fc = _range(Xc, _sense(Xc, s, nz)[0], s) - thr
         if fc > 0.0:
             a, fa = c, fc
@@ -236,6 +235,7 @@ def run_one(x0, table, s, rec_every, traj, events, final):
     p_last = (X[0], X[1])
     crossings, k, j = 0, 0, 0
     work = np.empty((4, NX))
+    kbuf, xbuf, nb = np.empty((2, NX)), np.empty((2, NX)), 0  # alternating, no allocation
     while True:
         nz = _noise_at(table, t, rate)
         if stage == HOMING:
@@ -244,7 +244,7 @@ def run_one(x0, table, s, rec_every, traj, events, final):
                 side = choose_side(m.t_l, m.t_r)
             if hand_over(X[15], X[16], s.approach):
                 stage, t_hand = STAGE1, t
-        k1 = np.empty(NX)
+        k1 = kbuf[nb]  # kbuf[1 - nb] holds k1p
         tau, m = _deriv(X, t, stage, side, prof, nz, s, k1)
         rng = _range(X, m, s)
         thr = s.supervisor.switch_range if stage == STAGE1 else s.supervisor.dock_range
@@ -262,8 +262,9 @@ def run_one(x0, table, s, rec_every, traj, events, final):
             have_prev = False
             p_last = (X[0], X[1])
             continue
-        if not np.all(np.isfinite(X)):
-            stage = FAULT
+        for i in range(NX):
+            if not math.isfinite(X[i]):
+                stage = FAULT
         p_new = (X[0], X[1])
         if _crosses(p_last, p_new, s):
             crossings += 1
@@ -279,7 +280,8 @@ def run_one(x0, table, s, rec_every, traj, events, final):
             break
         h = min(dt, t_max - t)
         have_prev, Xp, tp, hp, k1p, nzp = True, X, t, h, k1, nz
-        X, t = _rk4(X, t, h, stage, side, prof, nz, s, k1, work), t + h
+        X, t = _rk4(X, t, h, stage, side, prof, nz, s, k1, work, xbuf[nb]), t + h
+        nb = 1 - nb  # X is xbuf[old nb]; Xp (still needed) is the X before it
     if j < traj.shape[0]:
         traj[j, 0], traj[j, 1] = X[0], X[1]
     events[0], events[1], events[2], events[3] = t_hand, t_switch, t_dock, t

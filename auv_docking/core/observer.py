@@ -41,6 +41,7 @@ from .usbl import Measurement
 
 NOBS = 3  # observer state: c_x, c_y [m], b [rad]
 TAU0 = 0.1  # [s] weight of the first fix in the running mean of the start
+TWO_PI = 2.0 * math.pi
 
 
 @jitable
@@ -57,8 +58,8 @@ def gain(k: float, tau: float) -> float:
 
 @jitable
 def wrap(a: float) -> float:
-    """Return the angle a [rad] wrapped to [-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
+    """Return the angle a [rad] wrapped to [-pi, pi)."""
+    return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
 
 
 @jitable
