@@ -2,7 +2,7 @@
 plant_simulator: the vehicle of eqs. (1)/(3) with saturation-free applied wrench, on sim time.
 
 Publishes nav/twist (measured body velocity, Section 4 noise), sim/odom (ground truth)
-and, in lockstep, /clock. Lockstep: step k publishes twist, odom and /clock for t_k,
+and, in lockstep, /clock. Lockstep: step k publishes odom, twist and /clock for t_k,
 then waits for the cmd/wrench stamped t_k and integrates one control period with RK4
 substeps of sim.dt (command held). It starts when docking/state becomes active and
 stops at docked/aborted or sim.t_max. Real-time mode: a wall-clock timer, latest command.
@@ -77,17 +77,22 @@ class PlantSimulator(Node):
         self.clock_pub.publish(convert.clock_cdr(self.t_ns))
 
     def publish_sensors(self, twist_too: bool):
-        """Publish the measured twist (first: the controller needs it) and the odom."""
+        """
+        Publish the odometry, then the measured twist.
+
+        Odometry first: the USBL simulator's fixes, computed from it, are the controller's
+        last inputs of a step; the twist goes straight to the controller and comes earlier.
+        """
+        self.odom_pub.publish(convert.odom_cdr(self.x, self.t_ns))
         t = self.t_ns * 1e-9
         s = self.scenario
         if twist_too:
             nz = noise_row(self.noise, t, s.noise.rate_hz) if s.noise.enabled else None
             m = measure(self.x, s, nz)
             self.twist_pub.publish(convert.twist_cdr(m.u, m.v, m.w, self.t_ns))
-        self.odom_pub.publish(convert.odom_cdr(self.x, self.t_ns))
 
     def begin_step(self):
-        """Lockstep: publish the current step's twist, odom and clock; wait for the command."""
+        """Lockstep: publish the current step's odom, twist and clock; wait for the command."""
         if self.t_ns * 1e-9 > self.scenario.sim.t_max + 1e-9:
             self.finish('t_max reached')
             return
