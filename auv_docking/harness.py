@@ -31,7 +31,7 @@ from .bags.reader import SCENARIO_KEY
 from .bags.recorder import BagRecorder
 from .config import scenario_tree, scenario_yaml
 from .ros import qos
-from .ros.convert import clock_of_cdr, state_of
+from .ros.convert import header_of_cdr, state_of
 from .ros.run import make_executor
 
 NODES = ('plant_simulator', 'usbl_simulator', 'docking_controller')
@@ -77,12 +77,11 @@ LOCKSTEP = {'docking_controller': {'lockstep': True},
 
 
 class _Monitor(Node):
-    """The harness's node: records, watches docking/state and /clock, starts docking."""
+    """The harness's node: records, watches docking/state and sim time, starts docking."""
 
     def __init__(self, context, bag, storage, t_max):
         super().__init__('docking_harness', context=context)
         from diagnostic_msgs.msg import DiagnosticStatus
-        from rosgraph_msgs.msg import Clock
         from std_srvs.srv import Trigger
         self.t_max = t_max
         self.state = None
@@ -99,7 +98,6 @@ class _Monitor(Node):
                 self.recorder.add_topic(topic, type_name, q)
             self.recorder.on_write = self._on_recorded
         self.create_subscription(DiagnosticStatus, 'docking/state', self.on_state, qos.LATCHED)
-        self.create_subscription(Clock, '/clock', self.on_clock, qos.CLOCK, raw=True)
         self.start_client = self.create_client(Trigger, 'docking/start')
 
     def on_state(self, msg):
@@ -113,9 +111,10 @@ class _Monitor(Node):
         """Return the latest sim time [ns] (bag timestamps follow sim time)."""
         return self._sim_ns
 
-    def on_clock(self, raw: bytes):
-        self._sim_ns = clock_of_cdr(raw)
-        self.sim_t = self._sim_ns * 1e-9
+    def on_sim_time(self, t_ns: int):
+        """Take the sim time [ns] of the plant's latest odometry."""
+        self._sim_ns = t_ns
+        self.sim_t = t_ns * 1e-9
         if self.sim_t >= self.t_max - 1e-9:
             self.ended = True
             self._update()
@@ -246,14 +245,21 @@ class _Live:
     def __init__(self, node):
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import JointState
+        self.node = node
         self.odom_raw = None
         self.errors_raw = []
-        node.create_subscription(Odometry, 'sim/odom', self.on_odom, qos.MONITOR, raw=True)
-        node.create_subscription(JointState, 'docking/errors', self.errors_raw.append,
-                                 qos.MONITOR, raw=True)
+        self.subs = (
+            node.create_subscription(Odometry, 'sim/odom', self.on_odom, qos.MONITOR, raw=True),
+            node.create_subscription(JointState, 'docking/errors', self.errors_raw.append,
+                                     qos.MONITOR, raw=True))
+
+    def matched(self) -> bool:
+        """Tell whether both subscriptions have matched their publisher."""
+        return all(sub.get_publisher_count() >= 1 for sub in self.subs)
 
     def on_odom(self, raw):
         self.odom_raw = raw
+        self.node.on_sim_time(header_of_cdr(raw))
 
     def odom(self):
         """Return the last odometry message, or None."""
@@ -323,12 +329,16 @@ def run_scenario(scenario, bag=None, storage: str = 'mcap', processes: bool = Fa
         if monitor.recorder is not None:
             # the bag carries its scenario, so docking_evaluate/plot need no --config
             monitor.recorder.set_custom_data(SCENARIO_KEY, scenario_yaml(scenario))
-        live = _Live(monitor)
         graph = Graph(params, ctx, processes, tmp)
         for n in [monitor] + graph.nodes:
             executor.add_node(n)
         _spin_until(executor, lambda: _check(graph) or monitor.graph_ready(), 60.0,
                     'the node graph to connect', stop)
+        # Subscribed once the graph is up: the plant's writer then serves the USBL
+        # simulator's reader first and this one, off the lockstep chain, after it.
+        live = _Live(monitor)
+        _spin_until(executor, lambda: _check(graph) or live.matched(), 30.0,
+                    'the harness to subscribe', stop)
         from std_srvs.srv import Trigger
         fut = monitor.start_client.call_async(Trigger.Request())
         _spin_until(executor, fut.done, 30.0, 'docking/start', stop)
