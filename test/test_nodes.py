@@ -162,3 +162,66 @@ def test_error_vector_matches_its_names():
         else:
             assert v['z9'] == out.terms.z9 and v['z6y'] == out.terms.z6[1]
             assert v['l_xd'] == cs.profile.at(0.0)[0]
+
+
+def test_lockstep_steps_once_on_complete_inputs_before_or_at_the_marker():
+    """
+    Check the lockstep controller steps on complete inputs, once, and resends on a repeat.
+
+    A step runs once the twist and a fix of both transponders stamped at it are in,
+    before its sim/usbl_ready; stale fixes do not make a step complete; the marker that
+    comes after such a step is recorded, not answered; a repeated marker (the plant's
+    watchdog resent the step) resends the command. The commands are those of the
+    runtime fed each step's inputs.
+    """
+    from auv_docking.core.runtime import ControllerRuntime
+    from auv_docking.ros import cdr, convert
+    from std_msgs.msg import Header
+    with ros_graph() as (ctx, add):
+        ctrl = _controller(ctx, add, lockstep=True, autostart=True)
+        probe = add(Node('probe', context=ctx))
+        cmds = collector(probe, WrenchStamped, 'cmd/wrench', qos.MONITOR)
+        fix = {s: probe.create_publisher(PointStamped, f'usbl/{s}', qos.SENSOR)
+               for s in ('left', 'right')}
+        twist = probe.create_publisher(TwistStamped, 'nav/twist', qos.SENSOR)
+        ready = probe.create_publisher(Header, 'sim/usbl_ready', qos.RELIABLE)
+        wait_until(lambda: all(p.get_subscription_count() for p in (*fix.values(), twist, ready))
+                   and ctrl.cmd_pub.get_subscription_count(), 10.0, 'the controller')
+        ref = ControllerRuntime(ctrl.scenario)
+        ref.start(0.0)
+
+        def send_fixes(t_ns, left, right):
+            for side, p in (('left', left), ('right', right)):
+                fix[side].publish(convert.point_cdr(p, t_ns, 'base_link'))
+                ref.on_fix(side, t_ns * 1e-9, *p, 'base_link')
+
+        def send_twist(t_ns):
+            twist.publish(convert.twist_cdr(1.0, 0.0, 0.0, t_ns))
+            ref.on_twist(t_ns * 1e-9, 1.0, 0.0, 0.0, 'base_link')
+
+        def send_ready(t_ns):
+            ready.publish(cdr.pack_header(t_ns, f'left={t_ns};right={t_ns}'))
+
+        def stamps():
+            return [convert.ns_of(m.header.stamp) for m in cmds]
+        t1, t2 = 10_000_000, 20_000_000
+        send_fixes(t1, (40.0, 1.0), (40.0, -1.0))
+        send_twist(t1)
+        wait_until(lambda: stamps() == [t1], 10.0, 'the step before its marker')
+        tau1 = ref.step(t1 * 1e-9, 0.01).tau
+        send_ready(t1)
+        wait_until(lambda: ctrl.ready_ns == t1, 10.0, 'the late marker taken')
+        send_twist(t2)  # the fixes of t1 are stale for t2: no step yet
+        wait_until(lambda: ctrl.twist_ns == t2, 10.0, 'the twist of t2 taken')
+        send_fixes(t2, (39.0, 1.5), (39.5, -0.5))
+        wait_until(lambda: len(cmds) >= 2, 10.0, 'the step of t2')
+        assert stamps() == [t1, t2]  # no resend for the late marker of t1
+        tau2 = ref.step(t2 * 1e-9, 0.01).tau
+        got = [(m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z) for m in cmds]
+        assert got == [tau1, tau2]
+        send_ready(t2)
+        wait_until(lambda: ctrl.ready_ns == t2, 10.0, 'the marker of t2 taken')
+        send_ready(t2)  # a repeat: the step was resent
+        wait_until(lambda: len(cmds) >= 3, 10.0, 'the resent command')
+        w = cmds[2].wrench
+        assert stamps() == [t1, t2, t2] and (w.force.x, w.force.y, w.torque.z) == tau2

@@ -4,8 +4,9 @@ docking_controller: the two-stage docking law as a node.
 usbl/left, usbl/right, nav/twist -> core.controller.step -> cmd/wrench; publishes
 docking/state (latched), docking/errors and /diagnostics; services docking/start and
 docking/abort. On a vehicle it runs on a timer at the control rate (node clock); in a
-lockstep simulation (`lockstep: true`) it steps once per sim/usbl_ready message, which
-the USBL simulator sends after the fixes of that step.
+lockstep simulation (`lockstep: true`) it steps once per plant step: as soon as the twist
+and a fix of each transponder stamped at the step are in, else at the sim/usbl_ready
+that the USBL simulator sends after the fixes of the step, listing them.
 """
 
 import math
@@ -75,6 +76,7 @@ class DockingController(Node):
         self.last_ns = None
         self.last_cmd = None
         self.pending_ns = None
+        self.ready_ns = -1  # lockstep: stamp [ns] of the latest sim/usbl_ready taken
         self.published = None  # (stage, faults) last published on docking/state
         self.err_cdr = cdr.NamedValues(ERROR_NAMES)  # docking/errors as bytes, names fixed
         self.cmd_pub = self.create_publisher(WrenchStamped, 'cmd/wrench', qos.COMMAND)
@@ -145,10 +147,28 @@ class DockingController(Node):
                                              for s, n in self.expected.items())
 
     def run_pending(self):
-        """Lockstep: run the step that waited for its inputs, once they are all in."""
+        """
+        Lockstep: run a step once all its inputs are in, without waiting for more.
+
+        The step of the last sim/usbl_ready runs once the twist and the fixes it lists are
+        in. The step of the latest twist runs as soon as both transponders have a fix
+        stamped at or after it, before its marker: no fix is stamped later than the step's
+        odometry and each side's come in stamp order (one writer), so the marker can list
+        no other fix, and on_ready then only records it.
+        """
         if self.pending_ns is not None and self.inputs_in(self.pending_ns):
-            t_ns, self.pending_ns = self.pending_ns, None
-            self.control(t_ns)
+            t_ns = self.pending_ns
+        elif (self.opts.lockstep and self.twist_ns > self.step_ns()
+              and min(self.fix_ns.values()) >= self.twist_ns):
+            t_ns = self.twist_ns
+        else:
+            return
+        self.pending_ns = None
+        self.control(t_ns)
+
+    def step_ns(self) -> int:
+        """Return the stamp [ns] of the last step run (-1 before the first)."""
+        return -1 if self.last_ns is None else self.last_ns
 
     def on_ready(self, raw: bytes):
         """
@@ -163,10 +183,12 @@ class DockingController(Node):
         except ValueError:
             self.health.count('rejected_ready_malformed')
             return
-        if self.last_ns is not None and t_ns <= self.last_ns:
-            if t_ns == self.last_ns and self.last_cmd is not None:
+        if t_ns <= self.step_ns():
+            if t_ns == self.last_ns and t_ns == self.ready_ns and self.last_cmd is not None:
                 self.cmd_pub.publish(self.last_cmd)  # a resent step: resend its command
+            self.ready_ns = max(self.ready_ns, t_ns)  # the step ran before its marker
             return
+        self.ready_ns = t_ns
         self.expected = expected_fixes(listed)
         self.pending_ns = t_ns
         self.run_pending()  # at once, or when the last input of the step comes in
