@@ -196,7 +196,8 @@ class Graph:
         args = ['--ros-args', '--params-file', str(params_file)]
         if processes:
             env = dict(os.environ, AUV_DOCKING_EXECUTOR=os.environ.get(
-                'AUV_DOCKING_EXECUTOR', 'events'))
+                'AUV_DOCKING_EXECUTOR', 'events'), AUV_DOCKING_SCHED=os.environ.get(
+                'AUV_DOCKING_SCHED', 'batch'))  # ros/run.set_scheduling
             for name in NODES:
                 log = open(Path(log_dir) / f'{name}.log', 'w+')
                 self.logs.append(log)

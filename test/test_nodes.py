@@ -1,5 +1,6 @@
 """The nodes over real Fast DDS: parameters, services, latched state, idle silence."""
 
+import os
 from pathlib import Path
 import subprocess
 import sys
@@ -65,6 +66,23 @@ def test_console_script_exits_2_with_one_line(tmp_path, body, expect):
     assert r.returncode == 2, r.stderr
     ours = [ln for ln in r.stderr.splitlines() if ln.startswith('error: ')]
     assert len(ours) == 1 and expect in ours[0] and 'Traceback' not in r.stderr
+
+
+def test_scheduling_policy_from_the_environment(tmp_path):
+    """Check AUV_DOCKING_SCHED: 'batch' sets SCHED_BATCH; a bad value exits 2 naming it."""
+    env = dict(os.environ, AUV_DOCKING_SCHED='batch', ROS_LOG_DIR=str(tmp_path),
+               ROS_DOMAIN_ID=str(next_domain_id()))
+    code = ('import os; from auv_docking.ros.run import set_scheduling; set_scheduling(); '
+            'print(os.sched_getscheduler(0) == os.SCHED_BATCH)')
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       timeout=60, env=env, cwd=Path(__file__).parent.parent)
+    assert r.stdout.strip() == 'True', r.stderr
+    env['AUV_DOCKING_SCHED'] = 'fast'
+    r = subprocess.run([sys.executable, '-m', 'auv_docking.nodes.docking_controller'],
+                       capture_output=True, text=True, timeout=60, env=env,
+                       cwd=Path(__file__).parent.parent)
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "error: AUV_DOCKING_SCHED='fast': expected normal or batch"), r.stderr
 
 
 def _controller(ctx, add, **over):

@@ -26,6 +26,24 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
+def set_scheduling():
+    """
+    Apply the CPU scheduling policy named by AUV_DOCKING_SCHED: 'normal' (default) or 'batch'.
+
+    The harness runs lockstep nodes as processes with 'batch': a step is a chain of
+    short bursts (plant, USBL simulator, controller), and with the kernel's wake-up
+    preemption each message sent woke its reader into preempting the sender before the
+    step's next message went out. SCHED_BATCH (Linux, no privilege needed) only turns
+    that preemption off; a woken node runs as soon as a core is free. It must be set
+    before rclpy.init(), so that the middleware's threads inherit it.
+    """
+    kind = os.environ.get('AUV_DOCKING_SCHED', 'normal')
+    if kind not in ('normal', 'batch'):
+        raise ValueError(f'AUV_DOCKING_SCHED={kind!r}: expected normal or batch')
+    if kind == 'batch' and hasattr(os, 'SCHED_BATCH'):
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+
+
 def spin(executor, context):
     """
     Spin until shutdown (Ctrl-C, SIGTERM or rclpy.shutdown()).
@@ -42,6 +60,11 @@ def spin(executor, context):
 
 def run_node(node_cls, args=None):
     """Create node_cls, spin it until Ctrl-C/SIGTERM, shut down cleanly; return exit code."""
+    try:
+        set_scheduling()
+    except ValueError as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
     try:
         rclpy.init(args=args)
     except _rclpy.RCLError as e:  # a params file rcl cannot parse fails here
