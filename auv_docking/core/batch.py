@@ -4,8 +4,10 @@ Batch closed loop compiled with numba: many runs of the continuous simulator at 
 The loop is `simulate._run_continuous` written out for numba (same RK4, same event
 location of the switch and the stop, same hand-over on step boundaries); the laws,
 measurement, actuation and plant are the very functions the Python path runs
-(`jit.jitable`), compiled here. Runs are spread over threads (`prange`). Parameters
-come in as `jit.as_tuple(scenario)`. Tests check it against `simulate` run by run.
+(`jit.jitable`), compiled into the one kernel `run_one` (numpy error model: a division
+by zero gives inf, which ends the run as a fault, rather than raising). Runs are
+spread over threads that release the GIL. Parameters come in as
+`jit.as_tuple(scenario)`. Tests check it against `simulate` run by run.
 
 Per run it also counts crossings of the transponder baseline t_l-t_r (a vehicle that
 passes between the transponders would hit the station) and records the position
@@ -25,7 +27,7 @@ import numpy as np
 
 from .actuation import applied, filter_rate
 from .approach import choose_side, hand_over, homing_law, l_bar_rates
-from .jit import as_tuple, is_choice
+from .jit import as_tuple, is_choice, jitable
 from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
 from .stage1 import stage1_law
 from .stage2 import distances, profile_at, profile_duration, stage2_law
@@ -97,7 +99,7 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     return out
 
 
-@njit(cache=True)
+@jitable
 def _sense(X, s, nz):
     """Return (what the laws see, the raw measurement) (simulate._Continuous.sense)."""
     m = measure(X, s, nz)
@@ -106,7 +108,7 @@ def _sense(X, s, nz):
     return estimate((X[17], X[18], X[19]), m, s.usbl, baseline(s.station)), m
 
 
-@njit(cache=True)
+@jitable
 def _deriv(X, t, stage, side, prof, nz, s, out):
     """Write the augmented X_dot into out; return (tau, measurement) (simulate._Continuous)."""
     m, m_raw = _sense(X, s, nz)
@@ -137,7 +139,7 @@ def _deriv(X, t, stage, side, prof, nz, s, out):
     return tau, m
 
 
-@njit(cache=True)
+@jitable
 def _range(X, m, s):
     """Return the supervisor's range [m] (simulate._Continuous.range_from)."""
     if is_choice(s.supervisor.range_source, 'true'):
@@ -146,7 +148,7 @@ def _range(X, m, s):
     return range_to_dock(m.t_l, m.t_r)
 
 
-@njit(cache=True)
+@jitable
 def _rk4(X, t, h, stage, side, prof, nz, s, k1, w, Xn):
     """Write X after one RK4 step of h [s] into Xn, return it; w: 4 x NX work."""
     hh = 0.5 * h
@@ -165,7 +167,7 @@ def _rk4(X, t, h, stage, side, prof, nz, s, k1, w, Xn):
     return Xn
 
 
-@njit(cache=True)
+@jitable
 def _locate(X, t, h, stage, side, prof, nz, s, k1, thr, w):
     """Return (h*, X(t + h*)) where the range crosses thr (simulate._Continuous.locate)."""
     a, fa = 0.0, _range(X, _sense(X, s, nz)[0], s) - thr
@@ -186,7 +188,7 @@ def _locate(X, t, h, stage, side, prof, nz, s, k1, thr, w):
     return b, Xb
 
 
-@njit(cache=True)
+@jitable
 def _crosses(p0, p1, s) -> bool:
     """Return whether the segment p0-p1 [m] crosses the transponder baseline t_l-t_r."""
     (ax, ay), (bx, by) = s.station.t_l, s.station.t_r
@@ -201,14 +203,14 @@ def _crosses(p0, p1, s) -> bool:
     return 0.0 <= f <= 1.0
 
 
-@njit(cache=True)
+@jitable
 def _noise_at(table, t, rate):
     """Return the noise row held at t [s] (usbl.noise_row)."""
     k = min(int(t * rate + 1e-9), table.shape[0] - 1)
     return table[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def run_one(x0, table, s, rec_every, traj, events, final):
     """
     Simulate one run from plant state x0 (6) with noise table `table`.
@@ -289,7 +291,7 @@ def run_one(x0, table, s, rec_every, traj, events, final):
     final[:] = X[0:6]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model='numpy')
 def run_batch(x0s, tables, s, rec_every, traj, events, final):
     """
     Simulate runs i = 0..N-1 from x0s[i] with noise tables[i] (see run_one).
