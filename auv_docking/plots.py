@@ -52,7 +52,7 @@ def _series(fig, h, rows, t_switch, t_key='t'):
                 ax.plot(h[t_key], h[n], lw=1, label=n)
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        if len(names) > 1:
+        if sum(_has(h, n) for n in names) > 1:
             ax.legend(fontsize=7, loc='upper right')
         _switch_line(ax, t_switch)
     axes[-1].set_xlabel('t [s]')
