@@ -4,9 +4,11 @@ Batch closed loop compiled with numba: many runs of the continuous simulator at 
 The loop is `simulate._run_continuous` written out for numba (same RK4, same event
 location of the switch and the stop, same hand-over on step boundaries); the laws,
 measurement, actuation and plant are the very functions the Python path runs
-(`jit.jitable`), compiled into the one kernel `run_one` (numpy error model: a division
-by zero gives inf, which ends the run as a fault, rather than raising). Runs are
-spread over threads that release the GIL. Parameters come in as
+(`jit.jitable`), compiled into the one kernel `run_one`. The helpers here are inlined
+into it at numba IR level (`inline='always'`): a call copies the scenario tuple, which
+cost a third of the run time; the cold compile takes ~17 s, cached after. Numpy error
+model: a division by zero gives inf, which ends the run as a fault, rather than
+raising. Runs are spread over threads that release the GIL. Parameters come in as
 `jit.as_tuple(scenario)`. Tests check it against `simulate` run by run.
 
 Per run it also counts crossings of the transponder baseline t_l-t_r (a vehicle that
@@ -99,7 +101,7 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     return out
 
 
-@jitable
+@njit(inline='always', error_model='numpy')
 def _sense(X, s, nz):
     """Return (what the laws see, the raw measurement) (simulate._Continuous.sense)."""
     m = measure(X, s, nz)
@@ -108,7 +110,7 @@ def _sense(X, s, nz):
     return estimate((X[17], X[18], X[19]), m, s.usbl, baseline(s.station)), m
 
 
-@jitable
+@njit(inline='always', error_model='numpy')
 def _deriv(X, t, stage, side, prof, nz, s, out):
     """Write the augmented X_dot into out; return (tau, measurement) (simulate._Continuous)."""
     m, m_raw = _sense(X, s, nz)
@@ -139,7 +141,7 @@ def _deriv(X, t, stage, side, prof, nz, s, out):
     return tau, m
 
 
-@jitable
+@njit(inline='always', error_model='numpy')
 def _range(X, m, s):
     """Return the supervisor's range [m] (simulate._Continuous.range_from)."""
     if is_choice(s.supervisor.range_source, 'true'):
@@ -148,7 +150,7 @@ def _range(X, m, s):
     return range_to_dock(m.t_l, m.t_r)
 
 
-@jitable
+@njit(inline='always', error_model='numpy')
 def _rk4(X, t, h, stage, side, prof, nz, s, k1, w, Xn):
     """Write X after one RK4 step of h [s] into Xn, return it; w: 4 x NX work."""
     hh = 0.5 * h
@@ -188,7 +190,7 @@ def _locate(X, t, h, stage, side, prof, nz, s, k1, thr, w):
     return b, Xb
 
 
-@jitable
+@njit(inline='always', error_model='numpy')
 def _crosses(p0, p1, s) -> bool:
     """Return whether the segment p0-p1 [m] crosses the transponder baseline t_l-t_r."""
     (ax, ay), (bx, by) = s.station.t_l, s.station.t_r
@@ -203,7 +205,7 @@ def _crosses(p0, p1, s) -> bool:
     return 0.0 <= f <= 1.0
 
 
-@jitable
+@njit(inline='always', error_model='numpy')
 def _noise_at(table, t, rate):
     """Return the noise row held at t [s] (usbl.noise_row)."""
     k = min(int(t * rate + 1e-9), table.shape[0] - 1)
