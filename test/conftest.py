@@ -1,5 +1,6 @@
 """Make the core tests import the package of this source tree."""
 
+import os
 from pathlib import Path
 import sys
 
@@ -8,3 +9,15 @@ import sys
 ROOT = str(Path(__file__).resolve().parent.parent)
 if sys.path[0] != ROOT:
     sys.path.insert(0, ROOT)
+
+# Property tests: the same examples on every run (CI stays reproducible; a failure seen
+# once is seen again) and no example database written into the tree.
+# HYPOTHESIS_PROFILE=explore draws new random examples, to look for bugs on purpose.
+try:
+    from hypothesis import settings
+except ImportError:  # pragma: no cover
+    settings = None
+if settings is not None:
+    settings.register_profile('ci', derandomize=True, database=None)
+    settings.register_profile('explore', derandomize=False)
+    settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))

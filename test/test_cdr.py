@@ -309,5 +309,17 @@ def test_named_values_decode_as_the_joint_state_rclpy_reads(names, data, t_ns):
 def test_pack_header_decodes_as_rclpy_reads_it(frame, t_ns):
     """Check pack_header (changing frame ids, no cache) against rclpy's deserialiser."""
     from auv_docking.ros.cdr import pack_header
+    if '\x00' in frame:  # CDR strings end at a NUL: refused, never sent cut short
+        with pytest.raises(ValueError, match='NUL'):
+            pack_header(t_ns, frame)
+        return
     m = deserialize_message(pack_header(t_ns, frame), Header)
     assert m.frame_id == frame and (m.stamp.sec, m.stamp.nanosec) == divmod(t_ns, 10**9)
+
+
+def test_nul_in_a_string_is_refused_everywhere():
+    from auv_docking.ros.cdr import NamedValues, pack_header
+    for make in (lambda: pack_header(0, 'a\x00b'), lambda: NamedValues(['x\x00']),
+                 lambda: NamedValues(['x'], frame_id='\x00')):
+        with pytest.raises(ValueError, match='NUL'):
+            make()

@@ -106,6 +106,13 @@ class Layout:
                              f'({len(raw)} bytes)') from None
 
 
+def _encode(s: str) -> bytes:
+    """Return the CDR string bytes of s (UTF-8, NUL-terminated; length prefix apart)."""
+    if '\x00' in s:
+        raise ValueError(f'{s!r}: a ROS string cannot hold a NUL character')
+    return s.encode('utf-8') + b'\x00'
+
+
 def _string(raw, start: int, n: int) -> str:
     """Return the string of n bytes (NUL included) at start; n = 0 is the empty string."""
     if n == 0:
@@ -124,7 +131,7 @@ class Template:
     def __init__(self, layout: Layout, frame_id: str = '', child_frame_id: str = ''):
         buf = bytearray(ENCAPSULATION + bytes(8))
         for s in [frame_id] + ([child_frame_id] if layout.child_frame else []):
-            b = s.encode('utf-8') + b'\x00'
+            b = _encode(s)
             buf += bytes(_align(len(buf) - 4, 4) - (len(buf) - 4))
             buf += _U32.pack(len(b)) + b
         if layout.values.size:
@@ -198,11 +205,11 @@ class NamedValues:
     def __init__(self, names, frame_id: str = ''):
         buf = bytearray(ENCAPSULATION + bytes(8))
         for s in [frame_id]:
-            b = s.encode('utf-8') + b'\x00'
+            b = _encode(s)
             buf += _U32.pack(len(b)) + b
         buf += bytes(_align(len(buf) - 4, 4) - (len(buf) - 4)) + _U32.pack(len(names))
         for s in names:
-            b = s.encode('utf-8') + b'\x00'
+            b = _encode(s)
             buf += bytes(_align(len(buf) - 4, 4) - (len(buf) - 4)) + _U32.pack(len(b)) + b
         buf += bytes(_align(len(buf) - 4, 4) - (len(buf) - 4)) + _U32.pack(len(names))
         buf += bytes(_align(len(buf) - 4, 8) - (len(buf) - 4))
@@ -221,5 +228,5 @@ class NamedValues:
 
 def pack_header(t_ns: int, frame_id: str) -> bytes:
     """Return std_msgs/Header bytes for a frame_id that changes (no template is cached)."""
-    b = frame_id.encode('utf-8') + b'\x00'
+    b = _encode(frame_id)
     return ENCAPSULATION + _STAMP.pack(*divmod(t_ns, NS)) + _U32.pack(len(b)) + b
