@@ -71,7 +71,7 @@
       staging_distance: 60.0  # [m] l_x ahead of the dock that ends homing
       lx_filter_rate: 0.2     # [1/s] hand-over l_x, |l_y| filter bandwidth
       handover_lateral: 50.0  # [m] hand over only within this |l_y| (> lateral_offset)
-      side_settle: 5.0        # [s] homing side follows the fixes this long, then fixed
+      side_settle: 10.0       # [s] homing side follows the fixes this long (10 fixes at 1 Hz)
     usbl:               # the sensor (simulator) and the controller's use of its fixes
       rate_hz: 1.0            # [Hz] ping rate
       sequential: true        # left, then right half a period later

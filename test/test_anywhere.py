@@ -73,9 +73,12 @@ def test_controller_step_uses_homing():
     x = [10.0, -100.0, math.radians(90.0), 1.0, 0.0, 0.0]
     cs, out = controller.step(cs, measure(x, s), 0.0, 0.1, s)
     assert cs.side == -1.0 and out.terms is not None and cs.l_x_bar < 0.0
-    cs2 = controller.replace(cs, l_x_bar=60.0)
+    cs2 = controller.replace(cs, l_x_bar=60.0, l_y_bar=10.0)
     cs2, _ = controller.step(cs2, measure(x, s), 0.1, 0.1, s)
-    assert cs2.sup.stage == Stage.STAGE1 and cs2.sup.t_handover == 0.1
+    assert cs2.sup.stage == Stage.HOMING  # no hand-over while the side settles (5 s)
+    cs2 = controller.replace(cs2, l_x_bar=60.0, l_y_bar=10.0)
+    cs2, _ = controller.step(cs2, measure(x, s), 5.0, 0.1, s)
+    assert cs2.sup.stage == Stage.STAGE1 and cs2.sup.t_handover == 5.0
 
 
 def test_zoh_mode_docks_from_behind():

@@ -27,7 +27,8 @@ the switch circle (its lateral error decays like exp(-2 K1 L_t a)). A vehicle th
 starts far ahead *and* far aside first homes onto the line b = sigma w (moving away
 from the station), then hands over. The filters keep a single noisy fix (1 m on a
 2 m baseline turns l_x by tens of degrees) from handing over behind the station or far
-aside; l_x_bar starting at 0 never hands over at t = 0 on one fix.
+aside; l_x_bar starting at 0 never hands over at t = 0 on one fix, and there is no
+hand-over while the side is still settling.
 Everything uses the body-frame fixes and the body velocities only.
 """
 

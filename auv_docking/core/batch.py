@@ -244,9 +244,10 @@ def run_one(x0, table, s, rec_every, traj, events, final):
         nz = _noise_at(table, t, rate)
         if stage == HOMING:
             m = _sense(X, s, nz)[0]
-            if side == 0.0 or t < s.approach.side_settle:
+            settling = t < s.approach.side_settle
+            if side == 0.0 or settling:
                 side = choose_side(m.t_l, m.t_r)
-            if hand_over(X[15], X[16], s.approach):
+            if not settling and hand_over(X[15], X[16], s.approach):
                 stage, t_hand = STAGE1, t
         k1 = kbuf[nb]  # kbuf[1 - nb] holds k1p
         tau, m = _deriv(X, t, stage, side, prof, nz, s, k1)

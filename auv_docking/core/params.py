@@ -166,7 +166,8 @@ class Approach:
     lx_filter_rate: float = positive(0.2, '1/s', 'bandwidth of the hand-over l_x, l_y filter',
                                      hi=100.0)
     side_settle: float = nonneg(5.0, 's', 'homing side follows the fixes this long after the '
-                                'start, then is fixed (0 = the first fix)', hi=600.0)
+                                'start, then is fixed (0 = the first fix); no hand-over '
+                                'before', hi=600.0)
     handover_lateral: float = positive(50.0, 'm', 'largest filtered |l_y| at which homing '
                                        'ends (> lateral_offset)', hi=1000.0)
 
