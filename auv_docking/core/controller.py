@@ -97,11 +97,10 @@ def advance_stage(cs: ControllerState, range_m: float, m: Measurement, t: float,
 
 def advance_homing(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     """Return the state of the homing leg: side settled at the start, one-shot hand-over."""
-    if cs.side == 0.0:
-        cs = replace(cs, side=approach.choose_side(m.t_l, m.t_r),
-                     l_y_bar=abs(distances(m.t_l, m.t_r)[1]))
     settling = t - (cs.sup.t_start or 0.0) < s.approach.side_settle
-    if settling:
+    if cs.side == 0.0:  # the first fix
+        cs = replace(cs, l_y_bar=abs(distances(m.t_l, m.t_r)[1]))
+    if cs.side == 0.0 or settling:
         cs = replace(cs, side=approach.choose_side(m.t_l, m.t_r))
     if not settling and approach.hand_over(cs.l_x_bar, cs.l_y_bar, s.approach):
         why = (f'l_x_bar {cs.l_x_bar:.2f} m >= staging_distance '

@@ -37,9 +37,8 @@ import math
 
 from .fixes import propagate
 from .jit import jitable
-from .usbl import Measurement
+from .usbl import from_single, Measurement
 
-NOBS = 3  # observer state: c_x, c_y [m], b [rad]
 TAU0 = 0.1  # [s] weight of the first fix in the running mean of the start
 TWO_PI = 2.0 * math.pi
 
@@ -84,8 +83,9 @@ def estimate(o, m, u, L_t: float):
         b = o[2]
     else:
         b = math.atan2(m.t_l[1] - m.t_r[1], m.t_l[0] - m.t_r[0])
-    hx, hy = 0.5 * L_t * math.cos(b), 0.5 * L_t * math.sin(b)
-    return Measurement((cx + hx, cy + hy), (cx - hx, cy - hy), m.u, m.v, m.w)
+    # direction of arrival d = S(1) e(b) = (-sin b, cos b): t_l, t_r = c +- (L_t/2) e(b)
+    t_l, t_r = from_single((cx, cy), (-math.sin(b), math.cos(b)), L_t)
+    return Measurement(t_l, t_r, m.u, m.v, m.w)
 
 
 @jitable
