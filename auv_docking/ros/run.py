@@ -70,7 +70,7 @@ def run_node(node_cls, args=None):
     except _rclpy.RCLError as e:  # a params file rcl cannot parse fails here
         print(f'error: bad --ros-args or params file: {_first_line(e)}', file=sys.stderr)
         return 2
-    node = None
+    node = executor = None
     try:
         node = node_cls()
         executor = make_executor()
@@ -85,6 +85,11 @@ def run_node(node_cls, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if executor is not None:  # detach the node first (as rclpy.spin does), so no
+            try:                  # middleware callback runs into a node being destroyed
+                executor.shutdown(timeout_sec=1.0)
+            except _rclpy.RCLError:  # pragma: no cover
+                pass
         if node is not None:
             if hasattr(node, 'close'):
                 node.close()
