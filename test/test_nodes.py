@@ -152,14 +152,6 @@ def test_no_command_while_idle_then_commands_after_start():
         assert cmds[-1].header.frame_id == 'base_link'
 
 
-def test_ready_marker_lists_the_fixes_to_wait_for():
-    """Check the sim/usbl_ready frame_id parsing: sides with stamps, junk ignored."""
-    from auv_docking.nodes.docking_controller import expected_fixes
-    assert expected_fixes('left=10;right=15') == {'left': 10, 'right': 15}
-    assert expected_fixes('') == {} and expected_fixes('base_link') == {}
-    assert expected_fixes('right=7;top=3;left=x') == {'right': 7}
-
-
 def test_error_vector_matches_its_names():
     """Check docking/errors values line up with ERROR_NAMES in both stages."""
     from auv_docking.core import controller
@@ -228,9 +220,9 @@ def test_lockstep_steps_once_on_complete_inputs_before_or_at_the_marker():
         wait_until(lambda: stamps() == [t1], 10.0, 'the step before its marker')
         tau1 = ref.step(t1 * 1e-9, 0.01).tau
         send_ready(t1)
-        wait_until(lambda: ctrl.ready_ns == t1, 10.0, 'the late marker taken')
+        wait_until(lambda: ctrl.gate.ready_ns == t1, 10.0, 'the late marker taken')
         send_twist(t2)  # the fixes of t1 are stale for t2: no step yet
-        wait_until(lambda: ctrl.twist_ns == t2, 10.0, 'the twist of t2 taken')
+        wait_until(lambda: ctrl.gate.twist_ns == t2, 10.0, 'the twist of t2 taken')
         send_fixes(t2, (39.0, 1.5), (39.5, -0.5))
         wait_until(lambda: len(cmds) >= 2, 10.0, 'the step of t2')
         assert stamps() == [t1, t2]  # no resend for the late marker of t1
@@ -238,7 +230,7 @@ def test_lockstep_steps_once_on_complete_inputs_before_or_at_the_marker():
         got = [(m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z) for m in cmds]
         assert got == [tau1, tau2]
         send_ready(t2)
-        wait_until(lambda: ctrl.ready_ns == t2, 10.0, 'the marker of t2 taken')
+        wait_until(lambda: ctrl.gate.ready_ns == t2, 10.0, 'the marker of t2 taken')
         send_ready(t2)  # a repeat: the step was resent
         wait_until(lambda: len(cmds) >= 3, 10.0, 'the resent command')
         w = cmds[2].wrench

@@ -1,12 +1,11 @@
 """
 docking_controller: the two-stage docking law as a node.
 
-usbl/left, usbl/right, nav/twist -> core.controller.step -> cmd/wrench; publishes
-docking/state (latched), docking/errors and /diagnostics; services docking/start and
-docking/abort. On a vehicle it runs on a timer at the control rate (node clock); in a
-lockstep simulation (`lockstep: true`) it steps once per plant step: as soon as the twist
-and a fix of each transponder stamped at the step are in, else at the sim/usbl_ready
-that the USBL simulator sends after the fixes of the step, listing them.
+usbl/left, usbl/right, nav/twist -> core.runtime.ControllerRuntime (input checks, fix
+tracking, the law) -> cmd/wrench; publishes docking/state (latched), docking/errors and
+/diagnostics; services docking/start and docking/abort. On a vehicle it runs on a timer
+at the control rate (node clock); in a lockstep simulation (`lockstep: true`) it steps
+once per plant step, when ros.lockstep.Lockstep finds the step's inputs in.
 """
 
 import math
@@ -27,6 +26,7 @@ from ..core.supervisor import ACTIVE, Stage
 from ..core.usbl import Measurement
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
+from ..ros.lockstep import Lockstep, RESEND
 from ..ros.params import declare_scenario
 from ..ros.run import run_node
 
@@ -50,16 +50,6 @@ def error_values(cs, out, t: float, m: Measurement) -> list:
             *s2, l_xd, *out.tau_cmd, *cs.psi_hat_v, *cs.psi_hat_w]
 
 
-def expected_fixes(listed: str) -> dict:
-    """Return {side: stamp [ns]} from a sim/usbl_ready frame_id ('left=1;right=2')."""
-    out = {}
-    for item in listed.split(';'):
-        side, sep, stamp = item.partition('=')
-        if sep and side in ('left', 'right') and stamp.isdigit():
-            out[side] = int(stamp)
-    return out
-
-
 class DockingController(Node):
     """Thin node around core.runtime.ControllerRuntime (checks, fix tracking, the law)."""
 
@@ -69,14 +59,9 @@ class DockingController(Node):
         s = self.scenario
         self.period = 1.0 / control_rate_hz(s)
         self.rt = ControllerRuntime(s)
-        self.twist_ns = -1  # stamp of the last twist message (lockstep ordering)
-        self.fix_ns = {'left': -1, 'right': -1}  # stamps of the last fix messages
-        self.expected = {}  # lockstep: fixes the USBL simulator sent for the pending step
+        self.gate = Lockstep() if self.opts.lockstep else None  # when a lockstep step runs
         self.last_t = None
-        self.last_ns = None
         self.last_cmd = None
-        self.pending_ns = None
-        self.ready_ns = -1  # lockstep: stamp [ns] of the latest sim/usbl_ready taken
         self.published = None  # (stage, faults) last published on docking/state
         self.err_cdr = cdr.NamedValues(ERROR_NAMES)  # docking/errors as bytes, names fixed
         self.cmd_pub = self.create_publisher(WrenchStamped, 'cmd/wrench', qos.COMMAND)
@@ -109,8 +94,8 @@ class DockingController(Node):
 
     def now_s(self) -> float:
         """Return the time [s]: the node clock, or in lockstep the latest input stamp."""
-        if self.opts.lockstep:
-            return max(self.twist_ns, *self.fix_ns.values(), 0) * 1e-9
+        if self.gate:
+            return self.gate.latest_ns() * 1e-9
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_fix(self, side: str, raw: bytes):
@@ -121,11 +106,11 @@ class DockingController(Node):
         except ValueError:
             self.health.count(f'rejected_{side}_malformed')
             return
-        self.fix_ns[side] = max(self.fix_ns[side], t_ns)
         why = self.rt.on_fix(side, t_ns * 1e-9, x, y, frame)
         if why is not None:
             self.health.count(f'rejected_{side}_{why}')
-        self.run_pending()
+        if self.gate:
+            self.run(self.gate.on_fix(side, t_ns))
 
     def on_twist(self, raw: bytes):
         """Hand a velocity (TwistStamped bytes) to the runtime; run a waiting lockstep step."""
@@ -135,63 +120,28 @@ class DockingController(Node):
         except ValueError:
             self.health.count('rejected_twist_malformed')
             return
-        self.twist_ns = t_ns
         why = self.rt.on_twist(t_ns * 1e-9, u, v, w, frame)
         if why is not None:
             self.health.count(f'rejected_twist_{why}')
-        self.run_pending()
+        if self.gate:
+            self.run(self.gate.on_twist(t_ns))
 
-    def inputs_in(self, t_ns: int) -> bool:
-        """Tell whether the twist of step t_ns and the fixes sent for it have arrived."""
-        return self.twist_ns >= t_ns and all(self.fix_ns[s] >= n
-                                             for s, n in self.expected.items())
-
-    def run_pending(self):
-        """
-        Lockstep: run a step once all its inputs are in, without waiting for more.
-
-        The step of the last sim/usbl_ready runs once the twist and the fixes it lists are
-        in. The step of the latest twist runs as soon as both transponders have a fix
-        stamped at or after it, before its marker: no fix is stamped later than the step's
-        odometry and each side's come in stamp order (one writer), so the marker can list
-        no other fix, and on_ready then only records it.
-        """
-        if self.pending_ns is not None and self.inputs_in(self.pending_ns):
-            t_ns = self.pending_ns
-        elif (self.opts.lockstep and self.twist_ns > self.step_ns()
-              and min(self.fix_ns.values()) >= self.twist_ns):
-            t_ns = self.twist_ns
-        else:
-            return
-        self.pending_ns = None
-        self.control(t_ns)
-
-    def step_ns(self) -> int:
-        """Return the stamp [ns] of the last step run (-1 before the first)."""
-        return -1 if self.last_ns is None else self.last_ns
+    def run(self, due):
+        """Lockstep: run the step the gate found due (a stamp [ns]); resend on RESEND."""
+        if due == RESEND:
+            self.cmd_pub.publish(self.last_cmd)
+        elif due is not None:
+            self.control(due)
 
     def on_ready(self, raw: bytes):
-        """
-        Lockstep: step at the stamp of the USBL simulator's end-of-step marker.
-
-        Its frame_id lists the fixes sent for the step ('left=<stamp ns>;right=...'):
-        the step waits for them and for the twist, as DDS orders messages per writer only.
-        """
+        """Lockstep: hand the USBL simulator's end-of-step marker to the gate."""
         try:
             t_ns = convert.header_of_cdr(raw)
             listed = convert.frame_of_cdr(raw)
         except ValueError:
             self.health.count('rejected_ready_malformed')
             return
-        if t_ns <= self.step_ns():
-            if t_ns == self.last_ns and t_ns == self.ready_ns and self.last_cmd is not None:
-                self.cmd_pub.publish(self.last_cmd)  # a resent step: resend its command
-            self.ready_ns = max(self.ready_ns, t_ns)  # the step ran before its marker
-            return
-        self.ready_ns = t_ns
-        self.expected = expected_fixes(listed)
-        self.pending_ns = t_ns
-        self.run_pending()  # at once, or when the last input of the step comes in
+        self.run(self.gate.on_ready(t_ns, listed))
 
     def on_timer(self):
         """Real time: step at the node clock."""
@@ -206,7 +156,8 @@ class DockingController(Node):
                                                          5.0 * self.period)
         self.last_t = t
         res = self.rt.step(t, dt or self.period)
-        self.last_ns = t_ns
+        if self.gate:
+            self.gate.ran(t_ns)
         self.last_cmd = convert.wrench_cdr(res.tau, t_ns, self.opts.frame_id)
         self.cmd_pub.publish(self.last_cmd)
         if res.out is not None:

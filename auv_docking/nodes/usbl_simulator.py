@@ -18,6 +18,7 @@ from .options import UsblSimOptions
 from ..core.usbl_sim import UsblSimulator as UsblModel
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
+from ..ros.lockstep import listed_fixes
 from ..ros.params import declare_scenario
 from ..ros.run import run_node
 
@@ -52,13 +53,13 @@ class UsblSimulator(Node):
             fixes = self.model.fixes(t0, x0, t, x)
             self.prev, self.last_fixes = (t, x), fixes
         frame = self.opts.frame_id
-        for f in fixes:
-            pub = self.left_pub if f.side == 'left' else self.right_pub
-            pub.publish(convert.point_cdr(f.p, int(round(f.t_stamp * 1e9)), frame))
+        sent = [(f.side, int(round(f.t_stamp * 1e9))) for f in fixes]  # [(side, stamp [ns])]
+        for f, (side, stamp) in zip(fixes, sent):
+            pub = self.left_pub if side == 'left' else self.right_pub
+            pub.publish(convert.point_cdr(f.p, stamp, frame))
         self.health.count('fixes', len(fixes))
         if self.opts.lockstep:  # frame_id lists what was sent, so the controller waits for it
-            listed = ';'.join(f'{f.side}={int(round(f.t_stamp * 1e9))}' for f in fixes)
-            self.ready_pub.publish(cdr.pack_header(t_ns, listed))
+            self.ready_pub.publish(cdr.pack_header(t_ns, listed_fixes(sent)))
 
 
 def main(args=None):
