@@ -22,7 +22,8 @@ setup(
     maintainer_email='maintainers@auv-docking.invalid',
     description='Two-step AUV docking on USBL fixes (ROS 2 Jazzy, ament_python).',
     license='Apache-2.0',
-    extras_require={'test': ['pytest', 'hypothesis', 'mcap', 'mcap-ros2-support']},
+    extras_require={'test': ['pytest', 'hypothesis', 'mcap', 'mcap-ros2-support'],
+                    'cluster': ['distributed']},  # docking_montecarlo on Dask
     entry_points={
         'console_scripts': [
             'docking_sim = auv_docking.tools.sim:main',

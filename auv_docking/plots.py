@@ -106,7 +106,8 @@ def write_campaign_figure(c, s, out_dir, n_traj: int = 8):
     Write the campaign figure (starts by outcome, a few trajectories); return its path.
 
     c is a `core.campaign.Campaign`, s its Scenario. The trajectories shown are the
-    first failures of each kind and the first docked runs, up to n_traj in all.
+    first failures of each kind and the first docked runs, up to n_traj in all (at most
+    campaign.N_TRAJ of each kind: the trajectories a Campaign keeps).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -117,7 +118,7 @@ def write_campaign_figure(c, s, out_dir, n_traj: int = 8):
         shown += list(idx[:max(1, n_traj // 4) if code else n_traj])
     shown = shown[:n_traj] if len(shown) > n_traj else shown
     for i in shown:
-        tr = c.results['traj'][i]
+        tr = c.traj[int(i)]
         ax.plot(tr[:, 0], tr[:, 1], lw=0.8, color=OUTCOME_STYLE[c.outcome[i]][1], alpha=0.7)
     for code, (label, color) in enumerate(OUTCOME_STYLE):
         sel = c.outcome == code

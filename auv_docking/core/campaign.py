@@ -6,7 +6,7 @@ position, with uniform heading and the scenario's initial body velocities. Each 
 gets its own noise seed. Everything is deterministic given the campaign seed.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
 import numpy as np
@@ -21,6 +21,7 @@ from .usbl import dock_position
 DOCKED, NEVER_SWITCHED, NOT_DOCKED, FAULT = 0, 1, 2, 3
 OUTCOMES = ('docked', 'never_switched', 'switched_not_docked', 'fault')
 PERCENTILES = (5, 25, 50, 75, 95)
+N_TRAJ = 8  # trajectories kept per outcome: the campaign figure draws at most 8
 
 
 @dataclass(frozen=True)
@@ -29,10 +30,28 @@ class Campaign:
 
     x0: np.ndarray  # [m, m, rad, m/s, m/s, rad/s] initial plant states (runs x 6)
     seeds: np.ndarray  # noise seed of each run
-    results: dict  # batch.simulate_batch output
+    results: dict  # batch.simulate_batch output, less 'traj'
     outcome: np.ndarray  # OUTCOMES index of each run
     l_y: np.ndarray  # [m] true lateral error at the stop (or t_max)
     alpha_1: np.ndarray  # [rad] true heading error at the stop (or t_max)
+    traj: dict = field(default_factory=dict)  # run index -> [m] positions (n x 2), kept runs
+
+
+@dataclass(frozen=True)
+class Task:
+    """
+    One chunk of runs of one campaign: the unit an executor runs (in-process, a worker).
+
+    The starts and seeds are drawn for the whole campaign before it is cut into tasks,
+    so a run's result does not depend on the chunking nor on who runs it.
+    """
+
+    scenario: Scenario
+    x0: np.ndarray  # [m, m, rad, m/s, m/s, rad/s] the chunk's initial states (n x 6)
+    seeds: np.ndarray  # the chunk's noise seeds (n)
+    first: int  # index of the chunk's first run in its campaign
+    rec_every: int = 100  # trajectory sample every rec_every steps
+    campaign: int = 0  # which campaign of a list (a sweep) the chunk belongs to
 
 
 def sample_starts(s: Scenario, runs: int, seed: int, r_min: float, r_max: float):
@@ -63,22 +82,95 @@ def classify(res: dict) -> np.ndarray:
     return out
 
 
-def run_campaign(s: Scenario, runs: int, seed: int, ring, workers: int = 1,
-                 chunk: int = 0, progress=None, rec_every: int = 100) -> Campaign:
-    """Simulate a campaign; progress(n_done) is called after each chunk of runs."""
+def campaign_tasks(s: Scenario, runs: int, seed: int, ring, chunk: int,
+                   rec_every: int = 100, campaign: int = 0) -> list:
+    """Return a campaign as a list of Tasks of at most chunk runs each."""
+    if chunk < 1:
+        raise ValueError(f'chunk = {chunk}: expected at least 1 run per task')
     x0, seeds = sample_starts(s, runs, seed, *ring)
-    chunk = chunk or max(8 * workers, 16)
-    parts = []
+    return [Task(s, x0[k:k + chunk], seeds[k:k + chunk], k, rec_every, campaign)
+            for k in range(0, runs, chunk)]
+
+
+def run_task(task: Task, threads: int = 1) -> dict:
+    """
+    Simulate a task's runs; return its per-run records and the trajectories it keeps.
+
+    Keys: 'campaign', 'first', 'records' (the EVENTS columns, 'final', 'outcome', 'l_y',
+    'alpha_1'), 'traj' {run index: positions} for the first N_TRAJ runs of each outcome
+    (a superset of what the campaign figure draws; all trajectories would be 10 kB a run).
+    """
+    s = task.scenario
     engine = simulate_runs if needs_python_engine(s) else simulate_batch
-    for k in range(0, runs, chunk):
-        parts.append(engine(s, x0[k:k + chunk], seeds[k:k + chunk], rec_every, workers))
-        if progress is not None:
-            progress(min(k + chunk, runs))
-    res = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+    res = engine(s, task.x0, task.seeds, task.rec_every, threads)
+    traj = res.pop('traj')
+    out = classify(res)
     err = [final_errors(f, s) if np.all(np.isfinite(f)) else
            {'l_y': math.nan, 'alpha_1': math.nan} for f in res['final']]
-    return Campaign(x0, seeds, res, classify(res), np.array([e['l_y'] for e in err]),
-                    np.array([e['alpha_1'] for e in err]))
+    res.update(outcome=out, l_y=np.array([e['l_y'] for e in err]),
+               alpha_1=np.array([e['alpha_1'] for e in err]))
+    keep = [int(i) for code in range(len(OUTCOMES)) for i in np.flatnonzero(out == code)[:N_TRAJ]]
+    return {'campaign': task.campaign, 'first': task.first, 'records': res,
+            'traj': {task.first + i: traj[i] for i in sorted(keep)}}
+
+
+def in_process(threads: int = 1):
+    """Return the default executor: the tasks one after the other, threads each."""
+    return lambda tasks: (run_task(t, threads) for t in tasks)
+
+
+def run_campaigns(specs, chunk: int, executor=None, progress=None,
+                  rec_every: int = 100) -> list:
+    """
+    Simulate several campaigns, specs = [(s, runs, seed, ring)], as one list of tasks.
+
+    executor(tasks) yields run_task results in any order (in_process(), or
+    auv_docking.cluster's Dask executor); progress(n_done) is called after each task
+    with the number of runs done over all campaigns. Returns one Campaign per spec.
+    """
+    tasks = [t for c, (s, runs, seed, ring) in enumerate(specs)
+             for t in campaign_tasks(s, runs, seed, ring, chunk, rec_every, c)]
+    parts = [{} for _ in specs]
+    n_done = 0
+    for r in (executor or in_process())(tasks):
+        parts[r['campaign']][r['first']] = r
+        n_done += r['records']['outcome'].size
+        if progress is not None:
+            progress(n_done)
+    return [assemble([t for t in tasks if t.campaign == c], parts[c])
+            for c in range(len(specs))]
+
+
+def assemble(tasks: list, parts: dict) -> Campaign:
+    """Return the Campaign of one campaign's tasks and their results {first: result}."""
+    missing = [t.first for t in tasks if t.first not in parts]
+    if missing:
+        raise RuntimeError(f'{len(missing)} of {len(tasks)} tasks have no result '
+                           f'(first runs {missing[:5]})')
+    x0 = np.concatenate([t.x0 for t in tasks])
+    seeds = np.concatenate([t.seeds for t in tasks])
+    recs = [parts[t.first]['records'] for t in tasks]
+    res = {key: np.concatenate([r[key] for r in recs]) for key in recs[0]}
+    outcome, l_y, alpha_1 = res.pop('outcome'), res.pop('l_y'), res.pop('alpha_1')
+    traj = {}
+    for t in tasks:
+        traj.update(parts[t.first]['traj'])
+    keep = {int(i) for code in range(len(OUTCOMES))
+            for i in np.flatnonzero(outcome == code)[:N_TRAJ]}
+    return Campaign(x0, seeds, res, outcome, l_y, alpha_1,
+                    {i: traj[i] for i in sorted(keep)})
+
+
+def run_campaign(s: Scenario, runs: int, seed: int, ring, workers: int = 1,
+                 chunk: int = 0, progress=None, rec_every: int = 100,
+                 executor=None) -> Campaign:
+    """
+    Simulate a campaign; progress(n_done) is called after each chunk of runs.
+
+    In this process with `workers` threads by default; executor: see run_campaigns.
+    """
+    return run_campaigns([(s, runs, seed, ring)], chunk or max(8 * workers, 16),
+                         executor or in_process(workers), progress, rec_every)[0]
 
 
 def _stats(x: np.ndarray) -> dict:

@@ -4,6 +4,9 @@ docking_montecarlo: success rate of the docking approach from random starts.
 N starts uniform in area over the ring RMIN-RMAX metres around the dock, uniform
 heading, the config's initial speed; each run is simulated offline (compiled batch
 simulator, in parallel) to docked or sim.t_max. Noise on or off by config.
+In this process by default; on a Dask cluster with --scheduler or --cluster local:N
+(the optional extra auv_docking[cluster]; see docs/cluster.md). --out writes every
+run's record to a .npz; --summarize FILE summarises and plots one again.
 """
 
 import argparse
@@ -11,7 +14,7 @@ import os
 import sys
 import time
 
-from .common import add_scenario_args, print_json, run_cli, scenario_from_args
+from .common import add_scenario_args, fail, print_json, run_cli, scenario_from_args
 
 
 def parse_ring(text: str):
@@ -25,6 +28,14 @@ def parse_ring(text: str):
     return a, b
 
 
+def parse_local(text: str) -> int:
+    """Return N from 'local:N' (a LocalCluster of N worker processes)."""
+    name, _, n = text.partition(':')
+    if name != 'local' or not n.isdigit() or int(n) < 1:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected local:N, N >= 1 workers')
+    return int(n)
+
+
 def build_parser():
     """Return the argument parser of docking_montecarlo."""
     p = argparse.ArgumentParser(prog='docking_montecarlo', description=__doc__)
@@ -36,7 +47,19 @@ def build_parser():
     p.add_argument('--json', action='store_true', help='print one JSON summary on stdout')
     p.add_argument('--plot', metavar='DIR', help='write starts and trajectories as PNG')
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
-                   help='parallel threads (default: all cores)')
+                   help='parallel threads in this process (default: all cores)')
+    where = p.add_mutually_exclusive_group()
+    where.add_argument('--scheduler', metavar='ADDRESS',
+                       help='run on the Dask cluster of this scheduler, e.g. tcp://HOST:8786')
+    where.add_argument('--cluster', type=parse_local, metavar='local:N',
+                       help='run on a Dask LocalCluster of N worker processes')
+    where.add_argument('--summarize', metavar='FILE',
+                       help='summarise (and --plot) a records file of --out; no runs')
+    p.add_argument('--chunk', type=int, default=0,
+                   help='runs per task (default: ~3 s of work, >= 4 tasks per worker)')
+    p.add_argument('--timeout', type=float, default=10.0,
+                   help='seconds to wait for the scheduler (default 10)')
+    p.add_argument('--out', metavar='FILE.npz', help="write every run's record (numpy .npz)")
     return p
 
 
@@ -68,33 +91,78 @@ def format_summary(summ: dict) -> str:
     ])
 
 
+def _simulate(args, s):
+    """Return (Campaign, how it ran) for the parsed arguments; progress on stderr."""
+    from tqdm import tqdm
+    from ..core.campaign import run_campaign
+    if args.chunk < 0:
+        raise ValueError(f'--chunk {args.chunk}: expected at least 1 run per task')
+    bar = tqdm(total=args.runs, file=sys.stderr, unit='run', disable=None,
+               desc='docking_montecarlo')
+    with bar:
+        def progress(n):
+            bar.update(n - bar.n)
+        if args.scheduler is None and args.cluster is None:
+            c = run_campaign(s, args.runs, args.seed, args.ring, args.workers, args.chunk,
+                             progress)
+            return c, {'backend': 'in-process', 'workers': args.workers}
+        from ..cluster import dask_executor, default_chunk
+        with dask_executor(args.scheduler, args.cluster or 0, args.timeout) as ex:
+            slots = ex.slots()
+            chunk = args.chunk or default_chunk(s, args.runs, slots)
+            c = run_campaign(s, args.runs, args.seed, args.ring, chunk=chunk,
+                             progress=progress, executor=ex)
+        return c, {'backend': args.scheduler or f'local:{args.cluster}', 'workers': slots,
+                   'chunk': chunk}
+
+
+def _report(args, c, s, summ):
+    """Plot (--plot) and print the summary, as JSON with --json."""
+    if args.plot:
+        from ..plots import write_campaign_figure
+        summ['figures'] = [str(write_campaign_figure(c, s, args.plot))]
+    if args.json:
+        print_json(summ)
+    else:
+        print(format_summary(summ))
+        if summ.get('records'):
+            print(f'records      : {summ["records"]}')
+        for p in summ.get('figures', []):
+            print(f'figure       : {p}')
+
+
 def main(argv=None):
     """Entry point of docking_montecarlo."""
     def _main():
         args = build_parser().parse_args(argv)
+        from ..core.campaign import summarize
+        if args.summarize:
+            from ..records import load_records
+            c, s, meta = load_records(args.summarize)
+            summ = summarize(c)
+            summ.update(meta)
+            _report(args, c, s, summ)
+            return 0
         s = scenario_from_args(args)
         if args.workers < 1:
             raise ValueError(f'--workers {args.workers}: expected at least 1')
-        from tqdm import tqdm
-        from ..core.campaign import run_campaign, summarize
+        if args.out and not args.out.endswith('.npz'):
+            raise ValueError(f'--out {args.out}: records are written as .npz, give a .npz name')
         wall0 = time.perf_counter()
-        with tqdm(total=args.runs, file=sys.stderr, unit='run', disable=None,
-                  desc='docking_montecarlo') as bar:
-            c = run_campaign(s, args.runs, args.seed, args.ring, args.workers,
-                             progress=lambda n: bar.update(n - bar.n))
+        from ..cluster import ClusterError
+        try:
+            c, how = _simulate(args, s)
+        except ClusterError as e:
+            fail(str(e))
         summ = summarize(c)
         summ.update(mode=s.approach.mode, noise=s.noise.enabled, seed=args.seed,
-                    ring=list(args.ring), workers=args.workers,
-                    wall_time_s=time.perf_counter() - wall0)
-        if args.plot:
-            from ..plots import write_campaign_figure
-            summ['figures'] = [str(write_campaign_figure(c, s, args.plot))]
-        if args.json:
-            print_json(summ)
-        else:
-            print(format_summary(summ))
-            for p in summ.get('figures', []):
-                print(f'figure       : {p}')
+                    ring=list(args.ring), **how, wall_time_s=time.perf_counter() - wall0)
+        if args.out:
+            from ..records import save_records
+            meta = {k: summ[k] for k in ('mode', 'noise', 'seed', 'ring', 'backend',
+                                         'workers', 'chunk', 'wall_time_s') if k in summ}
+            summ['records'] = str(save_records(args.out, c, s, meta))
+        _report(args, c, s, summ)
         return 0
     return run_cli(_main)
 

@@ -1,0 +1,86 @@
+"""
+Campaign records on disk: one row per run, columns as numpy arrays in one `.npz`.
+
+Why `.npz` and not Parquet: a run's record is 25 numbers, so the 176,000 runs of a
+current envelope are 35 MB, which the client holds anyway to summarise; numpy, which
+every install of the package has (ROS's python3-numpy too), reads and writes it, with
+no 40 MB pyarrow dependency. Column arrays load straight into pandas or polars
+(`pandas.DataFrame({k: v for k, v in np.load(f).items() if v.ndim == 1})`).
+The file is written to a temporary name and renamed, so it is whole or absent; it is
+read with allow_pickle=False, so a file from elsewhere cannot run code.
+
+Columns (length runs): run, x0_x, x0_y [m], x0_psi [rad], x0_u, x0_v [m/s], x0_w [rad/s],
+seed, outcome (campaign.OUTCOMES index), the batch EVENTS (t_handover, t_switch,
+t_dock, t_end [s] NaN if not reached, stage code, crossings, crossing_stage),
+final_x .. final_w (plant state at the stop), l_y [m], alpha_1 [rad] (true, at the
+stop). Also traj_runs (k) and traj (k x n x 2 [m]): the trajectories the campaign
+kept (campaign.N_TRAJ of each outcome), and meta: one JSON string (format, the
+scenario as a parameter file, seed, ring, how it was run).
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .config import scenario_from_yaml, scenario_yaml
+from .core.campaign import Campaign, OUTCOMES
+
+FORMAT = 'auv_docking.campaign_records/1'
+STATE = ('x', 'y', 'psi', 'u', 'v', 'w')
+
+
+def record_columns(c: Campaign) -> dict:
+    """Return the per-run columns of a campaign {name: array of length runs}."""
+    cols = {'run': np.arange(c.outcome.size)}
+    cols.update({f'x0_{k}': c.x0[:, j] for j, k in enumerate(STATE)})
+    cols.update(seed=np.asarray(c.seeds), outcome=np.asarray(c.outcome, dtype=np.int8))
+    cols.update({k: v for k, v in c.results.items() if k != 'final'})
+    cols.update({f'final_{k}': c.results['final'][:, j] for j, k in enumerate(STATE)})
+    cols.update(l_y=c.l_y, alpha_1=c.alpha_1)
+    return cols
+
+
+def save_records(path, c: Campaign, s, meta: dict) -> Path:
+    """Write a campaign's records to path (.npz); meta must be JSON-able. Return the path."""
+    path = Path(path)
+    if path.suffix != '.npz':
+        raise ValueError(f'{path}: records are written as .npz (numpy), give a .npz name')
+    runs = sorted(c.traj)
+    n_rec = next(iter(c.traj.values())).shape[0] if runs else 0
+    head = dict(meta, format=FORMAT, outcomes=list(OUTCOMES), scenario=scenario_yaml(s))
+    tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp.npz')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        np.savez_compressed(tmp, meta=np.array(json.dumps(head)), **record_columns(c),
+                            traj_runs=np.array(runs, dtype=np.int64),
+                            traj=np.array([c.traj[i] for i in runs]).reshape(len(runs), n_rec, 2))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def load_records(path):
+    """Return (Campaign, Scenario, meta) from a records file; ValueError if it is not one."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f'{path}: no such records file')
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            cols = {k: z[k] for k in z.files}
+        meta = json.loads(str(cols.pop('meta')))
+    except (OSError, ValueError, KeyError) as e:
+        raise ValueError(f'{path}: not a campaign records file ({e})') from None
+    if not isinstance(meta, dict) or meta.get('format') != FORMAT:
+        raise ValueError(f'{path}: not a campaign records file of format {FORMAT}')
+    s = scenario_from_yaml(meta.pop('scenario'))
+    x0 = np.column_stack([cols.pop(f'x0_{k}') for k in STATE])
+    final = np.column_stack([cols.pop(f'final_{k}') for k in STATE])
+    traj = dict(zip((int(i) for i in cols.pop('traj_runs')), cols.pop('traj')))
+    seeds, outcome = cols.pop('seed'), cols.pop('outcome').astype(int)
+    l_y, alpha_1 = cols.pop('l_y'), cols.pop('alpha_1')
+    cols.pop('run')
+    cols['final'] = final
+    return Campaign(x0, seeds, cols, outcome, l_y, alpha_1, traj), s, meta

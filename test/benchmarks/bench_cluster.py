@@ -1,0 +1,134 @@
+"""
+Benchmark: a campaign on a Dask LocalCluster against the same campaign in this process.
+
+Not collected by pytest. Interleaves the in-process campaign (the baseline, `workers`
+threads) and the LocalCluster campaign (`workers` processes, started and closed inside
+the timing, as `docking_montecarlo --cluster local:N` does), `repeat` times each,
+alternating which goes first, and prints the load average around each. Then measures
+the per-task cost of the cluster (no-op tasks: the scheduler's round trip alone; and
+the campaign's own tasks, chunk 1 against the default chunk) and projects the wall
+time of a 176,000-run envelope on 50 workers of this machine's speed.
+
+    nice -n 10 python test/benchmarks/bench_cluster.py [--runs 20000] [--repeat 2]
+        [--workers 2] [--config anywhere.yaml] [--chunk 0]
+"""
+
+import argparse
+import math
+import os
+from pathlib import Path
+import sys
+import time
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from auv_docking.cluster import dask_executor, default_chunk  # noqa: E402
+from auv_docking.config import load_scenario  # noqa: E402
+from auv_docking.core.campaign import run_campaign  # noqa: E402
+import numpy as np  # noqa: E402
+
+RING = (60.0, 150.0)
+
+
+def _load() -> str:
+    return '/'.join(f'{x:.1f}' for x in os.getloadavg())
+
+
+def in_process(s, runs, workers):
+    """Return (wall [s], Campaign) of the campaign in this process."""
+    t0 = time.perf_counter()
+    c = run_campaign(s, runs, 1, RING, workers=workers)
+    return time.perf_counter() - t0, c
+
+
+def on_cluster(s, runs, workers, chunk):
+    """Return (wall [s] with cluster start and close, Campaign, chunk) on a LocalCluster."""
+    t0 = time.perf_counter()
+    with dask_executor(local=workers) as ex:
+        chunk = chunk or default_chunk(s, runs, ex.slots())
+        c = run_campaign(s, runs, 1, RING, chunk=chunk, executor=ex)
+    return time.perf_counter() - t0, c, chunk
+
+
+def _same(a, b) -> bool:
+    return all(np.array_equal(a.results[k], b.results[k], equal_nan=True) for k in a.results) \
+        and np.array_equal(a.outcome, b.outcome)
+
+
+def _noop(i):
+    return i
+
+
+def task_overhead(s, workers, runs=200):
+    """Return (no-op seconds per task, campaign seconds per extra task) on one cluster."""
+    with dask_executor(local=workers) as ex:
+        ex.client.gather(ex.client.map(_noop, range(10), pure=False))  # workers warm
+        n = 2000
+        t0 = time.perf_counter()
+        ex.client.gather(ex.client.map(_noop, range(n), pure=False))
+        noop = (time.perf_counter() - t0) / n
+        run_campaign(s, workers, 2, RING, chunk=1, executor=ex)  # kernel loaded on each
+        walls = {}
+        for chunk in (1, default_chunk(s, runs, ex.slots())):
+            t0 = time.perf_counter()
+            run_campaign(s, runs, 2, RING, chunk=chunk, executor=ex)
+            walls[chunk] = time.perf_counter() - t0
+    (c1, w1), (cd, wd) = sorted(walls.items())
+    extra_tasks = math.ceil(runs / c1) - math.ceil(runs / cd)
+    return noop, (w1 - wd) * workers / extra_tasks, walls
+
+
+def main():
+    """Run the benchmark and print its figures."""
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument('--config', default='anywhere.yaml')
+    p.add_argument('--runs', type=int, default=20000)
+    p.add_argument('--workers', type=int, default=2)
+    p.add_argument('--repeat', type=int, default=2)
+    p.add_argument('--chunk', type=int, default=0)
+    a = p.parse_args()
+    s = load_scenario(a.config)
+    t0 = time.perf_counter()
+    run_campaign(s, 1, 0, RING)
+    print(f'kernel compile / cache load here: {time.perf_counter() - t0:.2f} s; '
+          f'{os.cpu_count()} cores; load {_load()} (1/5/15 min)')
+    t_in, t_cl = [], []
+    for rep in range(a.repeat):
+        order = ('in', 'cl') if rep % 2 == 0 else ('cl', 'in')
+        for side in order:
+            before = _load()
+            if side == 'in':
+                w, ref = in_process(s, a.runs, a.workers)
+                t_in.append(w)
+                print(f'in-process   {a.runs} runs, {a.workers} threads  : {w:8.2f} s  '
+                      f'(load {before} -> {_load()})')
+            else:
+                w, c, chunk = on_cluster(s, a.runs, a.workers, a.chunk)
+                t_cl.append(w)
+                print(f'local:{a.workers}      {a.runs} runs, chunk {chunk:4d}    : {w:8.2f} s  '
+                      f'(load {before} -> {_load()})', flush=True)
+        print(f'  identical run by run: {_same(ref, c)}', flush=True)
+    ratio = np.array(t_cl) / np.array(t_in)
+    print(f'cluster / in-process wall: {", ".join(f"{r:.3f}" for r in ratio)} '
+          f'(median {np.median(ratio):.3f}; target <= 1.15: '
+          f'{"met" if np.median(ratio) <= 1.15 else "MISSED"})')
+    per_run = min(t_in) * a.workers / a.runs
+    noop, per_task, walls = task_overhead(s, a.workers)
+    print(f'per run (one core, best in-process)  : {per_run * 1e3:.2f} ms')
+    print(f'per task, scheduler round trip (no-op): {noop * 1e3:.2f} ms wall '
+          f'({a.workers} workers, 2000 tasks)')
+    print(f'per task, campaign tasks             : {per_task * 1e3:.1f} ms worker time '
+          f'(200 runs at chunk 1 vs {max(walls)}: '
+          + ', '.join(f'chunk {k} {v:.2f} s' for k, v in sorted(walls.items())) + ')')
+    env_runs, nw = 176_000, 50
+    chunk = default_chunk(s, env_runs, nw)
+    tasks = math.ceil(env_runs / chunk)
+    work = (env_runs * per_run + tasks * max(per_task, noop * a.workers)) / nw
+    tail = chunk * per_run
+    print(f'projection, {env_runs} runs on {nw} workers: chunk {chunk}, {tasks} tasks; '
+          f'{work:.0f} s of work per worker + last task {tail:.1f} s '
+          f'= {work + tail:.0f} s (+ cluster start)')
+
+
+if __name__ == '__main__':
+    main()

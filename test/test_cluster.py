@@ -1,0 +1,217 @@
+"""Campaigns as tasks: chunking, the Dask backend (LocalCluster), records files, the CLI."""
+
+import json
+import os
+import signal
+import socket
+import sys
+
+from auv_docking import cluster
+from auv_docking.config import load_scenario
+from auv_docking.core.campaign import (campaign_tasks, run_campaign, run_campaigns, run_task,
+                                       summarize)
+from auv_docking.records import load_records, save_records
+from auv_docking.tools import montecarlo
+import numpy as np
+import pytest
+
+# Seed 3: runs docked (2), never switched (9), switched not docked (13) within 150 s.
+CFG, SETS, RUNS, SEED, RING = 'paper.yaml', ['sim.t_max=150'], 24, 3, (60.0, 150.0)
+
+
+def _same(a, b):
+    """Assert two campaigns are equal run by run (starts, seeds, every record, trajs)."""
+    assert np.array_equal(a.x0, b.x0) and np.array_equal(a.seeds, b.seeds)
+    assert a.results.keys() == b.results.keys()
+    for k in a.results:
+        assert np.array_equal(a.results[k], b.results[k], equal_nan=True), k
+    assert np.array_equal(a.outcome, b.outcome)
+    assert np.array_equal(a.l_y, b.l_y, equal_nan=True)
+    assert np.array_equal(a.alpha_1, b.alpha_1, equal_nan=True)
+    assert a.traj.keys() == b.traj.keys()
+    for i in a.traj:
+        assert np.array_equal(a.traj[i], b.traj[i], equal_nan=True)
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    return load_scenario(CFG, SETS)
+
+
+@pytest.fixture(scope='module')
+def reference(scenario):
+    """Run the campaign in one task, one thread."""
+    return run_campaign(scenario, RUNS, SEED, RING, workers=1, chunk=RUNS)
+
+
+def test_chunking_and_threads_do_not_change_runs(scenario, reference):
+    """
+    Chunks of 5 in reversed order on 2 threads give the campaign of one chunk.
+
+    Broken on purpose once (campaign_tasks drawing the starts per chunk with the seed
+    plus the chunk's first index): this test failed on x0.
+    """
+    tasks = campaign_tasks(scenario, RUNS, SEED, RING, 5)
+    assert [t.first for t in tasks] == [0, 5, 10, 15, 20] and tasks[-1].x0.shape == (4, 6)
+    c = run_campaigns([(scenario, RUNS, SEED, RING)], 5,
+                      executor=lambda ts: (run_task(t, 2) for t in reversed(ts)))[0]
+    _same(reference, c)
+    assert np.bincount(reference.outcome).tolist() == [2, 9, 13]
+    assert len(reference.traj) == 2 + 8 + 8  # the first N_TRAJ = 8 of each outcome
+
+
+def test_sweep_is_one_task_list(scenario, reference):
+    """Two campaigns submitted as one list come back apart, each as if run alone."""
+    other = load_scenario('anywhere.yaml', SETS)
+    seen = []
+
+    def executor(tasks):
+        seen.append({t.campaign for t in tasks})
+        return (run_task(t) for t in tasks)
+    a, b = run_campaigns([(scenario, RUNS, SEED, RING), (other, 6, 1, RING)], 7, executor)
+    assert seen == [{0, 1}]
+    _same(reference, a)
+    _same(run_campaign(other, 6, 1, RING, chunk=6), b)
+
+
+def test_local_cluster_identical_after_a_worker_dies(scenario, reference):
+    """
+    Kill a LocalCluster worker mid-campaign: the result is complete and identical.
+
+    Two workers, chunks of 2 runs; one worker is killed (SIGKILL) while it runs a task;
+    the campaign equals the in-process one, and a task it was running came back from
+    another worker.
+
+    Broken on purpose once (distributed.scheduler.allowed-failures = 0: the scheduler
+    gives up on a task whose worker died): this test failed with ClusterError.
+    """
+    killed = {}
+    with cluster.dask_executor(local=2, timeout=60) as ex:
+        pids = ex.client.run(os.getpid)
+
+        def progress(n_done):
+            if killed:
+                return
+            busy = {w: keys for w, keys in ex.client.processing().items() if keys}
+            if busy:
+                victim, keys = next(iter(busy.items()))
+                os.kill(pids[victim], signal.SIGKILL)
+                killed.update(worker=victim, first={int(k.rsplit('-', 1)[1]) for k in keys})
+        results = []
+
+        def executor(tasks):
+            for r in ex(tasks):
+                results.append(r)
+                yield r
+        c = run_campaign(scenario, RUNS, SEED, RING, chunk=2, progress=progress,
+                         executor=executor)
+    assert killed, 'no worker was busy when the first result came'
+    _same(reference, c)
+    assert len(results) == RUNS // 2
+    redone = [r for r in results if r['first'] in killed['first']]
+    assert any(r['worker'] != killed['worker'] for r in redone)
+
+
+def test_default_chunk(scenario):
+    """About TASK_SECONDS of work per task, at least 4 tasks per worker, at least 1 run."""
+    cap = int(cluster.TASK_SECONDS / cluster.PER_RUN_S['kernel'])
+    assert cluster.default_chunk(scenario, 176_000, 50) == cap
+    assert cluster.default_chunk(scenario, 80, 2) == 10
+    assert cluster.default_chunk(scenario, 3, 50) == 1
+    zoh = load_scenario('realistic.yaml')
+    assert cluster.default_chunk(zoh, 1000, 2) == int(cluster.TASK_SECONDS /
+                                                      cluster.PER_RUN_S['zoh'])
+
+
+class _Future:
+    key = 'k'
+
+    def __init__(self, value):
+        self.value = value
+
+    def result(self):
+        if isinstance(self.value, Exception):
+            raise self.value
+        return self.value
+
+
+def test_results_checked(monkeypatch):
+    """A worker with other core sources, a failed task: one-line ClusterError each."""
+    ex = cluster.DaskExecutor(client=None, where='scheduler tcp://h:1')
+    with pytest.raises(cluster.ClusterError, match='other auv_docking core sources'):
+        ex._result(_Future({'sources': 'x', 'worker': 'tcp://w:1'}))
+    with pytest.raises(cluster.ClusterError, match='task k failed: ValueError: bad'):
+        ex._result(_Future(ValueError('bad\nmore')))
+    with pytest.raises(cluster.ClusterError, match='lost the connection to scheduler'):
+        ex._result(_Future(RuntimeError('k cancelled for reason: scheduler-connection-lost.')))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def test_cli_unreachable_scheduler(capsys):
+    """No scheduler there: one error line, exit 2."""
+    with pytest.raises(SystemExit) as e:
+        montecarlo.main(['--runs', '2', '--scheduler', f'tcp://127.0.0.1:{_free_port()}',
+                         '--timeout', '1'])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith('error: scheduler tcp://127.0.0.1:')
+
+
+def test_cli_without_the_extra(capsys, monkeypatch):
+    """Dask not installed: the one-line message that names the extra, exit 2."""
+    monkeypatch.setitem(sys.modules, 'distributed', None)  # import distributed fails
+    with pytest.raises(SystemExit) as e:
+        montecarlo.main(['--runs', '2', '--cluster', 'local:2'])
+    assert e.value.code == 2
+    assert capsys.readouterr().err.strip() == f'error: {cluster.MISSING}'
+
+
+@pytest.mark.parametrize('argv', [['--cluster', 'local:0'], ['--cluster', 'remote:2'],
+                                  ['--cluster', 'local:2', '--scheduler', 'tcp://h:1']])
+def test_cli_rejects_bad_backend(argv):
+    with pytest.raises(SystemExit) as e:
+        montecarlo.main(argv)
+    assert e.value.code == 2
+
+
+def test_records_round_trip(scenario, reference, tmp_path):
+    """save_records then load_records gives the campaign, its scenario and meta back."""
+    p = save_records(tmp_path / 'r.npz', reference, scenario, {'seed': SEED})
+    c, s, meta = load_records(p)
+    _same(reference, c)
+    assert s == scenario and meta['seed'] == SEED and summarize(c) == summarize(reference)
+    assert [f.name for f in tmp_path.iterdir()] == ['r.npz']  # no temporary left
+
+
+def test_cli_out_then_summarize(capsys, tmp_path):
+    """--out writes the records; --summarize prints the same statistics and plots them."""
+    out = tmp_path / 'camp.npz'
+    argv = ['--config', CFG, '--set', SETS[0], '--runs', str(RUNS), '--seed', str(SEED),
+            '--workers', '2', '--json']
+    assert montecarlo.main(argv + ['--out', str(out)]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert first['records'] == str(out) and first['backend'] == 'in-process'
+    assert montecarlo.main(['--summarize', str(out), '--json', '--plot', str(tmp_path)]) == 0
+    again = json.loads(capsys.readouterr().out)
+    for key in ('runs', 'docked', 't_dock_percentiles', 'failures', 'final_docked',
+                'crossings', 'seed', 'ring', 'mode', 'wall_time_s'):
+        assert again[key] == first[key], key
+    assert (tmp_path / 'montecarlo_paper.png').is_file()
+
+
+@pytest.mark.parametrize('content', [b'not a zip', None])
+def test_cli_summarize_bad_file(capsys, tmp_path, content):
+    """A file that is not a records file, or no file: one error line, exit 2."""
+    p = tmp_path / 'bad.npz'
+    if content is not None:
+        p.write_bytes(content)
+    with pytest.raises(SystemExit) as e:
+        montecarlo.main(['--summarize', str(p)])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(p) in err[0]
