@@ -112,6 +112,25 @@ def test_local_cluster_identical_after_a_worker_dies(scenario, reference):
     assert any(r['worker'] != killed['worker'] for r in redone)
 
 
+def test_kernel_warmed_once_under_the_cache_lock(scenario, reference, monkeypatch):
+    """
+    A worker process takes the cache lock once, for its first task only.
+
+    Broken on purpose once (_warm left False after the warm-up): flock was called twice.
+    """
+    import fcntl
+    calls = []
+    monkeypatch.setattr(fcntl, 'flock', lambda f, op: calls.append((f.name, op)))
+    monkeypatch.setattr(cluster, '_warm', False)
+    tasks = campaign_tasks(scenario, RUNS, SEED, RING, 12)
+    r = [cluster.run_on_worker(t) for t in tasks]
+    assert calls == [(str(cluster._cache_lock_path()), fcntl.LOCK_EX)]
+    assert cluster._cache_lock_path().name.endswith('.lock')
+    assert r[0]['sources'] == cluster.sources_hash() and r[0]['worker'] is None
+    c = run_campaigns([(scenario, RUNS, SEED, RING)], 12, lambda ts: iter(r))[0]
+    _same(reference, c)
+
+
 def test_default_chunk(scenario):
     """About TASK_SECONDS of work per task, at least 4 tasks per worker, at least 1 run."""
     cap = int(cluster.TASK_SECONDS / cluster.PER_RUN_S['kernel'])
