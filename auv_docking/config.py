@@ -107,6 +107,25 @@ def scenario_yaml(s: Scenario) -> str:
     return yaml.safe_dump({'/**': {'ros__parameters': scenario_tree(s)}}, sort_keys=False)
 
 
+def _stored_before_continuous(tree):
+    """
+    Return a stored scenario tree, the sim section of bags recorded before 2026-12 renewed.
+
+    Those have sim.log_rate_hz (never read, dropped) and sim.control_rate_hz = 0 for the
+    offline continuous loop, which the nodes ran at 100 Hz: now sim.continuous.
+    """
+    sim = tree.get('sim') if isinstance(tree, dict) else None
+    if isinstance(sim, dict) and 'continuous' not in sim and 'log_rate_hz' in sim:
+        sim = {k: v for k, v in sim.items() if k != 'log_rate_hz'}
+        rate = sim.get('control_rate_hz', 0.0)
+        if isinstance(rate, (int, float)) and rate <= 0.0:
+            sim.update(continuous=True, control_rate_hz=100.0)
+        else:
+            sim['continuous'] = False
+        tree = {**tree, 'sim': sim}
+    return tree
+
+
 def scenario_from_yaml(text: str, overrides=()) -> Scenario:
     """Return the Scenario of a parameter file text plus `--set` overrides."""
     try:
@@ -114,5 +133,5 @@ def scenario_from_yaml(text: str, overrides=()) -> Scenario:
         tree = data['/**']['ros__parameters']
     except (yaml.YAMLError, KeyError, TypeError):
         raise ParameterError('stored scenario is not a ROS 2 parameter file') from None
-    s = scenario_from_nested(tree)
+    s = scenario_from_nested(_stored_before_continuous(tree))
     return scenario_from_flat(parse_overrides(overrides), base=s) if overrides else s

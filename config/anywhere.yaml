@@ -56,8 +56,8 @@
     sim:
       dt: 0.01          # [s]
       t_max: 600.0      # [s]
-      control_rate_hz: 0.0  # [Hz] 0 = continuous (offline only)
-      log_rate_hz: 0.0
+      control_rate_hz: 100.0  # [Hz] the nodes' control rate (and the offline ZOH's)
+      continuous: true  # offline: the law at every RK4 stage, as in the paper
     approach:           # docking from anywhere (ours), docs/anywhere.md
       mode: anywhere
       lateral_offset: 40.0    # [m] homing path beside the docking path

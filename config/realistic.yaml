@@ -64,7 +64,7 @@
       dt: 0.01          # [s]
       t_max: 600.0      # [s]
       control_rate_hz: 10.0  # [Hz] the controller rate onboard
-      log_rate_hz: 0.0
+      continuous: false      # offline too: the command held over a control period (ZOH)
     approach:           # docking from anywhere (ours), docs/anywhere.md
       mode: anywhere
       lateral_offset: 40.0    # [m] homing path beside the docking path
@@ -89,6 +89,6 @@
     safety:
       usbl_timeout: 3.0       # [s]
       velocity_timeout: 1.0   # [s]
-      frame_id: base_link
+      frame_id: base_link     # the body frame of every node
       min_baseline_ratio: 0.25  # [-]
       overshoot_margin: 2.0   # [m]

@@ -1,7 +1,8 @@
 # usbl_driver on a vehicle: Kongsberg HiPAP (PSIMSSB, heading up) on a serial port.
 # ros2 run auv_docking usbl_driver --ros-args --params-file config/usbl_driver_example.yaml
-# Every key is validated; units in brackets. Scenario sections (station, ...) may be
-# given here too: station.suite selects the USBL suite (paper Sec. 2.3).
+# Every key is validated; units in brackets. Of the scenario the driver reads the
+# station section (station.suite selects the USBL suite, paper Sec. 2.3) and
+# safety.frame_id (the frame of the published fixes), given here too.
 usbl_driver:
   ros__parameters:
     transport: serial            # serial | udp | tcp
@@ -33,9 +34,10 @@ usbl_driver:
     reconnect_backoff_max_s: 10.0  # [s]
     max_line: 512                # [bytes]
     queue_size: 1000             # [lines]
-    frame_id: base_link
     diagnostics_period_s: 1.0    # [s]
     station:
       t_l: [1.0, 0.0]            # [m] ENU, only used by the transponder_and_direction suite
       t_r: [-1.0, 0.0]           # [m] ENU
       suite: two_transponders
+    safety:
+      frame_id: base_link        # the body frame of the fixes (the controller's too)

@@ -14,7 +14,6 @@ from auv_docking.core import controller
 from auv_docking.core.simulate import rk4_plant
 from auv_docking.core.supervisor import ACTIVE
 from auv_docking.core.usbl import measure
-from auv_docking.nodes.options import control_rate_hz
 from auv_docking.ros import convert, qos
 import numpy as np
 from rclpy.serialization import serialize_message
@@ -30,7 +29,7 @@ TOPICS = {'usbl/left': ('geometry_msgs/msg/PointStamped', qos.SENSOR),
 def write_closed_loop_bag(path, s, n_steps: int, storage: str = 'mcap') -> int:
     """Write n_steps control steps of scenario s (noise-free) to a new bag; return messages."""
     plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
-    period_ns = int(round(1e9 / control_rate_hz(s)))
+    period_ns = int(round(1e9 / s.sim.control_rate_hz))
     n_sub = max(1, int(round(period_ns * 1e-9 / s.sim.dt)))
     h = period_ns * 1e-9 / n_sub
     cur = (s.current.x, s.current.y)

@@ -82,7 +82,8 @@ def test_controller_step_uses_homing():
 
 
 def test_zoh_mode_docks_from_behind():
-    r = simulate(load_scenario('anywhere.yaml', ['sim.control_rate_hz=10']))
+    sets = ['sim.control_rate_hz=10', 'sim.continuous=false']
+    r = simulate(load_scenario('anywhere.yaml', sets))
     assert r.docked and r.t_dock < 600.0
 
 

@@ -62,3 +62,42 @@ def test_import_scan_sees_nested_and_conditional_imports(tmp_path):
                  'from . import sibling\n'
                  "bags = __import__('rosbags')\n")
     assert imported_modules(f) == {'rclpy.node', 'geometry_msgs.msg', 'rosbags'}
+
+
+# Layers, lowest first: a module imports only from lower layers and its own folder.
+LAYERS = {'core': 0, 'config': 1, 'drivers': 1, 'ros': 2, 'bags': 3, 'nodes': 3, 'plots': 3,
+          'harness': 4, 'tools': 5}
+PACKAGE = CORE.parent
+
+
+def package_imports(path):
+    """Return the auv_docking parts (core, ros, ...) a package file imports from."""
+    parts = path.relative_to(PACKAGE).with_suffix('').parts
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = list(parts[:-1])[:len(parts) - node.level]
+                mod = base + (node.module.split('.') if node.module else [])
+            else:
+                mod = (node.module or '').split('.')[1:] if (
+                    node.module or '').startswith('auv_docking.') else []
+            if mod:
+                out.add(mod[0])
+    return out
+
+
+@pytest.mark.parametrize('path', sorted(PACKAGE.rglob('*.py')),
+                         ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_layers_import_downwards(path):
+    """
+    Check core < drivers < ros < nodes, bags < harness < tools: no import upwards or across.
+
+    Broken on purpose once (bags/evaluate.py importing nodes.options again): it failed.
+    """
+    own = path.relative_to(PACKAGE).with_suffix('').parts[0]
+    if own == '__init__':
+        return
+    bad = sorted(m for m in package_imports(path)
+                 if m != own and m in LAYERS and LAYERS[m] >= LAYERS[own])
+    assert not bad, f'{path.relative_to(PACKAGE)} ({own}) imports {bad}'

@@ -95,3 +95,29 @@ def test_set_reads_exponent_numbers_yaml_leaves_as_strings():
         'a.b': 25.0, 'a.c': 'abc', 'a.d': '1e'}
     assert load_scenario('paper.yaml', ['supervisor.dock_range=1e-3']).supervisor.dock_range \
         == 1e-3
+
+
+@pytest.mark.parametrize('old_rate, continuous, rate', [(0.0, True, 100.0), (20.0, False, 20.0)])
+def test_scenario_stored_before_sim_continuous_still_reads(old_rate, continuous, rate):
+    """
+    Check a bag's stored scenario of before sim.continuous reads as it ran.
+
+    control_rate_hz 0 was continuous offline and 100 Hz in the nodes; log_rate_hz is
+    dropped. Broken on purpose once (the upgrade skipped): the stored scenario was refused.
+    """
+    from auv_docking.config import scenario_from_yaml, scenario_yaml
+    text = scenario_yaml(Scenario()).replace(
+        '    continuous: true\n', '    log_rate_hz: 0.0\n').replace(
+        'control_rate_hz: 100.0', f'control_rate_hz: {old_rate}')
+    assert 'continuous' not in text and 'log_rate_hz' in text
+    s = scenario_from_yaml(text)
+    assert (s.sim.continuous, s.sim.control_rate_hz) == (continuous, rate)
+    assert scenario_from_yaml(scenario_yaml(s)) == s
+
+
+def test_the_body_frame_cannot_be_empty_and_the_rate_is_one():
+    """Check safety.frame_id '' and a control rate of 0 (its old second meaning) raise."""
+    with pytest.raises(ParameterError, match='safety.frame_id must not be empty'):
+        Scenario().with_values({'safety.frame_id': ' '})
+    with pytest.raises(ParameterError, match=r'sim\.control_rate_hz = 0\.0 is out of range'):
+        Scenario().with_values({'sim.control_rate_hz': 0.0})

@@ -66,8 +66,8 @@ def test_transponder_and_direction_suite_runs_identically(paper_run):
 
 def test_zoh_controller_switches_within_one_period_and_docks(paper_run):
     """Check the 100 Hz zero-order-hold controller switches within 0.01 s and docks."""
-    s = PAPER.with_values({'sim.control_rate_hz': 100.0})
+    s = PAPER.with_values({'sim.control_rate_hz': 100.0, 'sim.continuous': False})
     res = simulate(s)
-    assert res.docked
+    assert res.docked and res.t_switch != paper_run.t_switch  # held: not the continuous run
     assert abs(res.t_switch - paper_run.t_switch) <= 1.0 / s.sim.control_rate_hz
     assert true_range(res) < PAPER.supervisor.dock_range + 0.01

@@ -1,12 +1,17 @@
 """The nodes over real Fast DDS: parameters, services, latched state, idle silence."""
 
+from dataclasses import fields
 import os
 from pathlib import Path
 import subprocess
 import sys
 
-from auv_docking.core.params import ParameterError
+from auv_docking.core.params import flat_items, ParameterError, Scenario
+from auv_docking.nodes import options
 from auv_docking.nodes.docking_controller import DockingController
+from auv_docking.nodes.plant_simulator import PlantSimulator
+from auv_docking.nodes.usbl_driver import UsblDriver
+from auv_docking.nodes.usbl_simulator import UsblSimulator
 from auv_docking.ros import qos
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
@@ -235,3 +240,90 @@ def test_lockstep_steps_once_on_complete_inputs_before_or_at_the_marker():
         wait_until(lambda: len(cmds) >= 3, 10.0, 'the resent command')
         w = cmds[2].wrench
         assert stamps() == [t1, t2, t2] and (w.force.x, w.force.y, w.torque.z) == tau2
+
+
+SCENARIO_NAMES = {name for name, _, _ in flat_items(Scenario())}
+ROS_OWN = {'use_sim_time', 'start_type_description_service'}
+
+
+def _scenario_names(reads):
+    """Return the scenario parameter names of sections or single parameters."""
+    return {n for n in SCENARIO_NAMES if n in reads or n.partition('.')[0] in reads}
+
+
+NODES = {'docking_controller': (DockingController, options.ControllerOptions,
+                                options.CONTROLLER_READS),
+         'plant_simulator': (PlantSimulator, options.PlantOptions, options.PLANT_READS),
+         'usbl_simulator': (UsblSimulator, options.UsblSimOptions, options.USBL_SIM_READS),
+         'usbl_driver': (UsblDriver, options.UsblDriverOptions, options.DRIVER_READS)}
+DRIVER_LINK = ['transport:=tcp', 'host:=127.0.0.1', 'port:=9']  # refused: it retries
+
+
+@pytest.mark.parametrize('name', sorted(NODES))
+def test_each_node_declares_only_what_it_reads(tmp_path, name):
+    """
+    Check a node declares its options and the scenario it reads, and still gets the rest.
+
+    The usbl_driver declared 113 parameters (all 82 of the scenario); it now declares 34.
+    A section it does not declare is taken from the file all the same (vehicle.M_u here).
+    Broken on purpose once (declare_scenario ignoring reads): every node declared all.
+    """
+    cls, opts, reads = NODES[name]
+    path = params_file(tmp_path, 'vehicle:\n  M_u: 3000.0\n')
+    args = ['--ros-args', '--params-file', str(path)]
+    args += [a for p in DRIVER_LINK for a in ('-p', p)] if name == 'usbl_driver' else []
+    with ros_graph() as (ctx, add):
+        node = add(cls(context=ctx, cli_args=args))
+        declared = set(node.get_parameters_by_prefix(''))
+        assert declared & SCENARIO_NAMES == _scenario_names(reads)
+        assert declared - SCENARIO_NAMES - ROS_OWN == {f.name for f in fields(opts)}
+        assert node.scenario.vehicle.M_u == 3000.0
+        if name == 'usbl_driver':
+            assert len(declared - ROS_OWN) == 34
+        if name != 'docking_controller':
+            assert 'stage1.K1' not in declared
+
+
+@pytest.mark.parametrize('body, expect', [
+    ('stage1:\n  K1: -1.0\n', r'stage1\.K1 = -1\.0 is out of range'),
+    ('stage1:\n  K1: 1\n', r'stage1\.K1: wrong type'),
+    ('supervisor:\n  dock_range: 30.0\n', r'supervisor\.dock_range = 30\.0 must be below'),
+    ('stage1:\n  K9: 1.0\n', r"unknown parameter 'stage1\.K9'")])
+def test_a_node_refuses_a_bad_value_it_does_not_declare(tmp_path, body, expect):
+    """
+    Check the plant refuses a scenario file as the controller does, in sections it ignores.
+
+    Broken on purpose once (undeclared overrides not checked): the plant started.
+    """
+    path = params_file(tmp_path, body)
+    with ros_graph() as (ctx, add):
+        with pytest.raises(ParameterError, match=expect):
+            PlantSimulator(context=ctx, cli_args=['--ros-args', '--params-file', str(path)])
+
+
+def test_one_frame_id_a_node_frame_is_refused(tmp_path):
+    """
+    Check a second frame_id (a node option, as before) is refused: there is one.
+
+    Broken on purpose once (ControllerOptions.frame_id put back): the node started.
+    """
+    path = params_file(tmp_path, 'safety:\n  frame_id: base_link\n', 'frame_id: odom')
+    with ros_graph() as (ctx, add):
+        with pytest.raises(ParameterError, match="unknown parameter 'frame_id'"):
+            DockingController(context=ctx, cli_args=['--ros-args', '--params-file',
+                                                     str(path)])
+
+
+def test_graph_runs_in_another_body_frame():
+    """
+    Check the plant, the USBL simulator and the controller all use safety.frame_id.
+
+    With another body frame the controller takes every fix and twist: no fault, one
+    docking/errors vector per step. Broken on purpose once (the plant's twist left in
+    base_link, as before): the controller went to the safe state ('fault').
+    """
+    from auv_docking.config import load_scenario
+    from auv_docking.harness import run_scenario
+    s = load_scenario('paper.yaml', ['safety.frame_id=auv1/base_link', 'sim.t_max=3.0'])
+    summ = run_scenario(s, domain_id=next_domain_id())
+    assert summ['stage'] == 'stage1' and summ['steps'] >= 295, summ

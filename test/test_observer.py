@@ -129,7 +129,7 @@ def test_a_zero_rate_part_is_taken_as_measured():
     assert not observer.enabled(U(0.0, 0.0)) and observer.enabled(U(0.0, 0.1))
 
 
-@pytest.mark.parametrize('sets', [[], ['sim.control_rate_hz=20.0']])
+@pytest.mark.parametrize('sets', [[], ['sim.control_rate_hz=20.0', 'sim.continuous=false']])
 def test_noise_free_runs_do_not_change(sets):
     a = simulate(load_scenario('anywhere.yaml', sets + ON))
     b = simulate(load_scenario('anywhere.yaml', sets + OFF))

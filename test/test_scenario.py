@@ -20,7 +20,7 @@ PERIOD = 1.0 / RATE  # [s]
 
 def paper(*extra, cfg='paper.yaml'):
     """Return the paper scenario at the nodes' control rate."""
-    return load_scenario(cfg, [f'sim.control_rate_hz={RATE}', *extra])
+    return load_scenario(cfg, [f'sim.control_rate_hz={RATE}', 'sim.continuous=false', *extra])
 
 
 @pytest.fixture(scope='module')
@@ -105,7 +105,7 @@ def test_signal_mid_run_closes_the_bag(tmp_path, sig):
 @pytest.mark.parametrize('cfg', ['anywhere.yaml', 'anywhere_noisy.yaml'])
 def test_anywhere_mode_docks_through_the_nodes_like_offline(cfg):
     """Check mode anywhere (homing, station observer with noise) through the nodes, vs ZOH."""
-    s = load_scenario(cfg, ['sim.control_rate_hz=20.0'])
+    s = load_scenario(cfg, ['sim.control_rate_hz=20.0', 'sim.continuous=false'])
     ref = simulate(s).summary()
     summ = run_scenario(s, domain_id=next_domain_id())
     assert ref['docked'] and summ['docked'], summ

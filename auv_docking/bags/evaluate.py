@@ -169,8 +169,7 @@ def _events(inp: Inputs):
 
 def evaluate(inp: Inputs, s, t_start=None, homing=None) -> Evaluation:
     """Run the onboard runtime (core.runtime) over inp, stepping at every recorded step."""
-    from ..nodes.options import control_rate_hz
-    period = 1.0 / control_rate_hz(s)  # [s]
+    period = 1.0 / s.sim.control_rate_hz  # [s]
     cmd = inp.series['cmd']
     k_step = _steps(cmd)
     keys = cmd.key[k_step].tolist()

@@ -2,8 +2,8 @@
 The campaign's second engine: `simulate()` per run in worker processes.
 
 The numba kernel of core.batch is the paper's continuous loop; scenarios it does not
-cover (a real USBL, usbl.rate_hz > 0, or the discrete controller, sim.control_rate_hz
-> 0) run the full ZOH simulator, with the onboard runtime, one run per task. The output
+cover (a real USBL, usbl.rate_hz > 0, or the discrete controller, sim.continuous
+false) run the full ZOH simulator, with the onboard runtime, one run per task. The output
 has the same keys as `batch.simulate_batch`.
 """
 
@@ -23,7 +23,7 @@ EVENTS = ('t_handover', 't_switch', 't_dock', 't_end', 'stage', 'crossings',
 
 def needs_python_engine(s: Scenario) -> bool:
     """Tell whether the scenario needs the ZOH simulator rather than the numba kernel."""
-    return s.usbl.rate_hz > 0.0 or s.sim.control_rate_hz > 0.0
+    return s.usbl.rate_hz > 0.0 or not s.sim.continuous
 
 
 def crossings(x, y, s: Scenario):
@@ -62,7 +62,7 @@ def run_one(args):
           n_cross, stage[k] if k >= 0 else math.nan]
     ev = [math.nan if v is None else float(v) for v in ev]
     step = max(1, int(round(rec_every * s.sim.dt * s.sim.control_rate_hz))) \
-        if s.sim.control_rate_hz > 0.0 else rec_every
+        if not s.sim.continuous else rec_every
     traj = np.full((n_rec, 2), np.nan)
     pts = log[::step][:n_rec, [COL['x'], COL['y']]]
     traj[:len(pts)] = pts

@@ -145,12 +145,14 @@ class Current:
 
 @dataclass(frozen=True)
 class Sim:
-    """Offline and lockstep simulation settings."""
+    """Simulation settings, and the control rate of every discrete controller."""
 
     dt: float = positive(0.01, 's', 'integration step (RK4)', hi=1.0)
     t_max: float = positive(600.0, 's', 'simulated time limit')
-    control_rate_hz: float = nonneg(0.0, 'Hz', 'controller rate with ZOH; 0 = continuous')
-    log_rate_hz: float = nonneg(0.0, 'Hz', 'history sample rate; 0 = every step')
+    control_rate_hz: float = positive(100.0, 'Hz', 'control rate: the nodes, docking_evaluate '
+                                      'and the offline ZOH')
+    continuous: bool = param(True, '', 'offline simulator: the law at every RK4 stage (the '
+                             'paper); false = held over a control period (ZOH), as the nodes')
 
 
 @dataclass(frozen=True)
@@ -219,7 +221,8 @@ class Safety:
                                    'long: safe wrench', hi=3600.0)
     velocity_timeout: float = positive(1.0, 's', 'no velocity for this long: safe wrench',
                                        hi=3600.0)
-    frame_id: str = param('base_link', '', 'frame the fixes and velocities must be in')
+    frame_id: str = param('base_link', '', 'the body frame (every node): fixes, velocities '
+                          'and commands are in it; others are rejected')
     min_baseline_ratio: float = param(0.0, '', '|t_l - t_r| below this times L_t: '
                                       'coincident transponders (always below 1 um)',
                                       lo=0.0, hi=1.0)
@@ -265,6 +268,19 @@ class Scenario:
     def with_values(self, flat: Mapping[str, Any]) -> 'Scenario':
         """Return a copy with `section.key` values replaced (validated)."""
         return scenario_from_flat(flat, base=self)
+
+
+def check_value(name: str, f, value):
+    """Return value as the type of dataclass field f, range-checked; raise naming it."""
+    value = _coerce(name, f, value)
+    _check_range(name, f, value)
+    return value
+
+
+def build_options(cls, values: Mapping[str, Any], prefix: str = ''):
+    """Return dataclass cls (node options) from {field: value}, each value checked."""
+    fs = {f.name: f for f in fields(cls)}
+    return cls(**{k: check_value(prefix + k, fs[k], v) for k, v in values.items()})
 
 
 def _coerce(name: str, f, value):
@@ -329,9 +345,7 @@ def build_section(section: str, values: Mapping[str, Any], base=None):
         if key not in known:
             raise ParameterError(f'unknown parameter {name!r} '
                                  f'(known in {section}: {", ".join(known)})')
-        v = _coerce(name, known[key], value)
-        _check_range(name, known[key], v)
-        updates[key] = v
+        updates[key] = check_value(name, known[key], value)
     return replace(base, **updates)
 
 
@@ -372,7 +386,9 @@ def check_scenario(s: Scenario) -> None:
             f'supervisor.switch_range = {s.supervisor.switch_range}')
     if s.approach.mode == 'anywhere':
         _check_approach(s)
-    if s.sim.control_rate_hz > 0.0 and s.sim.control_rate_hz * s.sim.dt > 1.0 + 1e-9:
+    if not s.safety.frame_id.strip():
+        raise ParameterError('safety.frame_id must not be empty')
+    if s.sim.control_rate_hz * s.sim.dt > 1.0 + 1e-9:
         raise ParameterError(
             f'sim.control_rate_hz = {s.sim.control_rate_hz} is faster than 1/sim.dt')
 

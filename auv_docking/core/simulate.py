@@ -1,12 +1,12 @@
 """
 Offline closed loop: fixed-step RK4, continuous or zero-order-hold control.
 
-Continuous mode (sim.control_rate_hz = 0): the law is evaluated inside every RK4 stage
+Continuous mode (sim.continuous): the law is evaluated inside every RK4 stage
 and the damping estimates and actuation filter are integrated with the plant, as in the
 paper. The switch and the stop are located inside the step (regula falsi on the step
-length) to well below 1 ms. ZOH mode (control_rate_hz > 0): the discrete controller of
+length) to well below 1 ms. ZOH mode (sim.continuous false): the discrete controller of
 `controller.step`, exactly what the ROS node runs, is called once per control period and
-its command held while the plant is integrated with RK4.
+its command held for 1 / sim.control_rate_hz while the plant is integrated with RK4.
 """
 
 from dataclasses import dataclass
@@ -211,7 +211,7 @@ def _new_log(n_rows: int):
 def simulate(s: Scenario) -> Result:
     """Run the scenario to docked or sim.t_max and return its Result."""
     wall0 = time.perf_counter()
-    if s.sim.control_rate_hz > 0.0:
+    if not s.sim.continuous:
         log, cs, t_end = _run_zoh(s)
     else:
         log, cs, t_end = _run_continuous(s)

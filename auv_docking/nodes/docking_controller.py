@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from .options import control_rate_hz, ControllerOptions
+from .options import CONTROLLER_READS, ControllerOptions
 from ..core.runtime import ControllerRuntime, SAFE_WRENCH
 from ..core.simulate import STAGE_CODE
 from ..core.stage1 import alpha_1, Stage1Terms
@@ -55,9 +55,11 @@ class DockingController(Node):
 
     def __init__(self, **kwargs):
         super().__init__('docking_controller', **kwargs)
-        self.scenario, self.opts = declare_scenario(self, ControllerOptions)
+        self.scenario, self.opts = declare_scenario(self, ControllerOptions,
+                                                    reads=CONTROLLER_READS)
         s = self.scenario
-        self.period = 1.0 / control_rate_hz(s)
+        self.period = 1.0 / s.sim.control_rate_hz  # [s]
+        self.frame = s.safety.frame_id  # of the inputs taken and the commands sent
         self.rt = ControllerRuntime(s)
         self.gate = Lockstep() if self.opts.lockstep else None  # when a lockstep step runs
         self.last_t = None
@@ -158,7 +160,7 @@ class DockingController(Node):
         res = self.rt.step(t, dt or self.period)
         if self.gate:
             self.gate.ran(t_ns)
-        self.last_cmd = convert.wrench_cdr(res.tau, t_ns, self.opts.frame_id)
+        self.last_cmd = convert.wrench_cdr(res.tau, t_ns, self.frame)
         self.cmd_pub.publish(self.last_cmd)
         if res.out is not None:
             self.err_pub.publish(self.err_cdr.pack(
@@ -194,8 +196,9 @@ class DockingController(Node):
         was = self.rt.stage
         self.rt.abort(self.now_s(), 'docking/abort called')
         if was in ACTIVE:
-            self.cmd_pub.publish(convert.wrench_msg(SAFE_WRENCH,
-                                                    self.get_clock().now().nanoseconds))
+            self.cmd_pub.publish(convert.wrench_cdr(SAFE_WRENCH,
+                                                    self.get_clock().now().nanoseconds,
+                                                    self.frame))
         self.publish_state()
         response.success = self.rt.stage == Stage.ABORTED
         response.message = self.rt.stage.value

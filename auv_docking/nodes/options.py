@@ -3,7 +3,15 @@
 from dataclasses import dataclass
 import math
 
-from ..core.params import nonneg, param, ParameterError, positive
+from ..core.params import nonneg, param, ParameterError, positive, SECTIONS
+
+# The scenario sections (or single parameters) each node reads, and so declares; the
+# rest of the scenario in its parameter file is checked, not declared (ros/params.py).
+# Every node's body frame is the one safety.frame_id.
+CONTROLLER_READS = tuple(s for s in SECTIONS if s not in ('initial', 'noise', 'current'))
+PLANT_READS = ('vehicle', 'station', 'initial', 'noise', 'current', 'sim', 'safety.frame_id')
+USBL_SIM_READS = ('station', 'noise', 'current', 'sim', 'usbl', 'safety.frame_id')
+DRIVER_READS = ('station', 'safety.frame_id')
 
 
 @dataclass(frozen=True)
@@ -14,7 +22,6 @@ class ControllerOptions:
                                        'docking/start')
     lockstep: bool = param(False, '', 'step on sim/usbl_ready (lockstep simulation) '
                                       'instead of a timer')
-    frame_id: str = param('base_link', '', 'frame of fixes, velocities and commands')
 
 
 @dataclass(frozen=True)
@@ -29,13 +36,6 @@ class UsblSimOptions:
     """usbl_simulator's own parameters."""
 
     lockstep: bool = param(True, '', 'publish sim/usbl_ready after each odometry message')
-    frame_id: str = param('base_link', '', 'frame of the published fixes')
-
-
-def control_rate_hz(scenario) -> float:
-    """Return the rate the nodes run at: sim.control_rate_hz, or 100 Hz when that is 0."""
-    r = scenario.sim.control_rate_hz
-    return r if r > 0.0 else 100.0
 
 
 _PI = math.pi
@@ -98,13 +98,12 @@ class UsblDriverOptions:
     max_line: int = param(512, 'bytes', 'longest accepted line', lo=16, hi=65536)
     queue_size: int = param(1000, 'lines', 'lines buffered between reader and node', lo=1,
                             hi=1_000_000)
-    frame_id: str = param('base_link', '', 'frame of the published fixes')
     diagnostics_period_s: float = positive(1.0, 's', 'period of /diagnostics')
 
 
 def check_driver_options(o: UsblDriverOptions) -> None:
     """Raise ParameterError for combinations of usbl_driver options that cannot work."""
-    for name in ('left_id', 'right_id', 'transponder_id', 'frame_id', 'heading_topic'):
+    for name in ('left_id', 'right_id', 'transponder_id', 'heading_topic'):
         if not getattr(o, name).strip():
             raise ParameterError(f'{name} must not be empty')
     if o.left_id == o.right_id:

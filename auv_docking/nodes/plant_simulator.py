@@ -17,7 +17,7 @@ from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from .options import control_rate_hz, PlantOptions
+from .options import PLANT_READS, PlantOptions
 from ..core.simulate import rk4_plant
 from ..core.usbl import measure, noise_row, noise_table
 from ..ros import convert, qos
@@ -34,11 +34,11 @@ class PlantSimulator(Node):
 
     def __init__(self, **kwargs):
         super().__init__('plant_simulator', **kwargs)
-        self.scenario, self.opts = declare_scenario(self, PlantOptions)
+        self.scenario, self.opts = declare_scenario(self, PlantOptions, reads=PLANT_READS)
         s = self.scenario
         i = s.initial
         self.x = (i.x, i.y, math.radians(i.yaw_deg), i.u, i.v, i.w)  # [m, m, rad, m/s, m/s, rad/s]
-        rate = control_rate_hz(s)
+        rate = s.sim.control_rate_hz  # [Hz] one step per control period
         self.period_ns = int(round(1e9 / rate))
         self.n_sub = max(1, int(round(1.0 / (rate * s.sim.dt))))
         self.k = 0
@@ -89,7 +89,8 @@ class PlantSimulator(Node):
         if twist_too:
             nz = noise_row(self.noise, t, s.noise.rate_hz) if s.noise.enabled else None
             m = measure(self.x, s, nz)
-            self.twist_pub.publish(convert.twist_cdr(m.u, m.v, m.w, self.t_ns))
+            self.twist_pub.publish(convert.twist_cdr(m.u, m.v, m.w, self.t_ns,
+                                                     s.safety.frame_id))
 
     def begin_step(self):
         """Lockstep: publish the current step's odom, twist and clock; wait for the command."""

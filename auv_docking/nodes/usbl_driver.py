@@ -40,7 +40,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from .options import check_driver_options, UsblDriverOptions
+from .options import check_driver_options, DRIVER_READS, UsblDriverOptions
 from ..core.params import ParameterError
 from ..core.usbl import baseline, direction_of_arrival
 from ..drivers.attitude import AttitudeHistory
@@ -96,7 +96,7 @@ class UsblDriver(Node):
     def __init__(self, **kwargs):
         super().__init__('usbl_driver', **kwargs)
         self.reader = None
-        self.scenario, self.opts = declare_scenario(self, UsblDriverOptions)
+        self.scenario, self.opts = declare_scenario(self, UsblDriverOptions, reads=DRIVER_READS)
         o = self.opts
         check_driver_options(o)
         try:
@@ -189,7 +189,8 @@ class UsblDriver(Node):
             return
         t_ns = int(round(out.stamp * 1e9))
         for side, p in out.points:
-            msg = convert.point_msg(p, t_ns, self.opts.frame_id, out=self.msgs[side])
+            msg = convert.point_msg(p, t_ns, self.scenario.safety.frame_id,
+                                    out=self.msgs[side])
             self.pubs[side].publish(msg)
             self.health.count(f'fixes.{side}')
 

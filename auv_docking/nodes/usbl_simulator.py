@@ -14,7 +14,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from .options import UsblSimOptions
+from .options import USBL_SIM_READS, UsblSimOptions
 from ..core.usbl_sim import UsblSimulator as UsblModel
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
@@ -28,7 +28,7 @@ class UsblSimulator(Node):
 
     def __init__(self, **kwargs):
         super().__init__('usbl_simulator', **kwargs)
-        self.scenario, self.opts = declare_scenario(self, UsblSimOptions)
+        self.scenario, self.opts = declare_scenario(self, UsblSimOptions, reads=USBL_SIM_READS)
         self.model = UsblModel(self.scenario)
         self.prev = None  # (t [s], pose) of the previous odometry
         self.left_pub = self.create_publisher(PointStamped, 'usbl/left', qos.SENSOR)
@@ -52,7 +52,7 @@ class UsblSimulator(Node):
             t0, x0 = self.prev if self.prev is not None else (t, x)
             fixes = self.model.fixes(t0, x0, t, x)
             self.prev, self.last_fixes = (t, x), fixes
-        frame = self.opts.frame_id
+        frame = self.scenario.safety.frame_id
         sent = [(f.side, int(round(f.t_stamp * 1e9))) for f in fixes]  # [(side, stamp [ns])]
         for f, (side, stamp) in zip(fixes, sent):
             pub = self.left_pub if side == 'left' else self.right_pub

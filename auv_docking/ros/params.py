@@ -1,9 +1,11 @@
 """
 Declare parameters with descriptors from the dataclass metadata and build the Scenario.
 
-Every field of `core.params.Scenario` (and a node's own dataclass of node-only
-parameters) is declared read-only with its unit and range. Overrides that match no
-parameter known to the package, values of the wrong type and values out of range raise
+A node declares, read-only with unit and range, the scenario sections (or single
+`section.key` parameters) it reads and its own dataclass of node-only parameters. The
+rest of the scenario in its parameter file is not declared but still checked, so every
+node of a graph accepts and refuses the same file. Overrides that match no parameter
+known to the package, values of the wrong type and values out of range raise
 `ParameterError` naming the parameter, so a node exits at start with a plain message.
 """
 
@@ -14,10 +16,24 @@ import sys
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-from ..core.params import (flat_items, ParameterError, Scenario, scenario_from_flat)
+from ..core.params import (build_options, flat_items, ParameterError, Scenario,
+                           scenario_from_flat, SECTIONS)
 
 BIG = sys.float_info.max
 ROS_BUILTIN_PREFIXES = ('use_sim_time', 'qos_overrides.', 'start_type_description_service')
+
+
+def parameter_overrides(node) -> dict:
+    """
+    Return {name: value} of the overrides the node was started with (params files, -p).
+
+    rclpy keeps them in the private `Node._parameter_overrides` (name -> Parameter, in
+    every release since Foxy) and has no public accessor for overrides of parameters that
+    are not declared. We need those: to refuse an unknown name, to check the scenario
+    sections a node does not declare, and to name the value that ROS refused as out of
+    range. This is the only place that reads it.
+    """
+    return {name: p.value for name, p in node._parameter_overrides.items()}
 
 
 def descriptor(name: str, f) -> ParameterDescriptor:
@@ -43,54 +59,54 @@ def descriptor(name: str, f) -> ParameterDescriptor:
     return d
 
 
-def _declare(node, name, default, f):
+def _declare(node, name, default, f, given):
     value = list(default) if isinstance(default, tuple) else default
     try:
         p = node.declare_parameter(name, value, descriptor(name, f))
     except InvalidParameterTypeException as e:
         raise ParameterError(f'{name}: wrong type ({e})') from None
     except InvalidParameterValueException:
-        got = node._parameter_overrides.get(name)
-        got = got.value if got is not None else None
         lo, hi = f.metadata.get('lo'), f.metadata.get('hi')
-        raise ParameterError(f'{name} = {got!r} is out of range [{lo}, {hi}] '
+        raise ParameterError(f'{name} = {given.get(name)!r} is out of range [{lo}, {hi}] '
                              f'[{f.metadata.get("unit", "")}]') from None
     v = p.value
     return tuple(v) if isinstance(default, tuple) else v
 
 
-def declare_scenario(node, extra=None, extra_prefix: str = ''):
-    """
-    Declare the scenario (and node-only dataclass `extra`) and return them validated.
+def _undeclared(name, default, value):
+    """Return the override of a parameter not declared; refuse what ROS would not declare."""
+    values = value if isinstance(value, list) else [value]
+    if isinstance(default, (float, tuple)) and not all(isinstance(x, float) for x in values):
+        raise ParameterError(f'{name}: wrong type (a double needs a point, e.g. 1.0; '
+                             f'got {value!r})')
+    return value
 
-    Returns (Scenario, extra instance or None). Unknown overrides are errors.
+
+def declare_scenario(node, extra=None, extra_prefix: str = '', reads=tuple(SECTIONS)):
     """
-    known = set()
-    flat = {}
+    Declare the scenario parameters in `reads` (and the options dataclass `extra`).
+
+    reads: section names ('vehicle') or single parameters ('safety.frame_id'). Returns
+    (Scenario, extra instance or None), the Scenario built from every scenario override
+    given, declared or not. Unknown overrides are errors.
+    """
+    given = parameter_overrides(node)
+    flat, known = {}, set()
     for name, default, f in flat_items(Scenario()):
-        flat[name] = _declare(node, name, default, f)
         known.add(name)
+        if name in reads or name.partition('.')[0] in reads:
+            flat[name] = _declare(node, name, default, f, given)
+        elif name in given:
+            flat[name] = _undeclared(name, default, given[name])
     extra_obj = None
     if extra is not None:
         values = {}
         for f in fields(extra):
             name = extra_prefix + f.name
-            values[f.name] = _declare(node, name, f.default, f)
+            values[f.name] = _declare(node, name, f.default, f, given)
             known.add(name)
-        extra_obj = build_extra(extra, values, extra_prefix)
-    for name in node._parameter_overrides:
+        extra_obj = build_options(extra, values, extra_prefix)
+    for name in given:
         if name not in known and not name.startswith(ROS_BUILTIN_PREFIXES):
             raise ParameterError(f'unknown parameter {name!r} for node {node.get_name()!r}')
     return scenario_from_flat(flat), extra_obj
-
-
-def build_extra(cls, values: dict, prefix: str = ''):
-    """Return a node-only dataclass from values, range-checked like the scenario."""
-    from ..core.params import _check_range, _coerce
-    fs = {f.name: f for f in fields(cls)}
-    checked = {}
-    for k, v in values.items():
-        v = _coerce(prefix + k, fs[k], v)
-        _check_range(prefix + k, fs[k], v)
-        checked[k] = v
-    return cls(**checked)

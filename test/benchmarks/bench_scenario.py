@@ -29,7 +29,8 @@ def main():
                     help='first ROS_DOMAIN_ID; runs use this and the next four')
     args = ap.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    s = load_scenario('paper.yaml', ['sim.control_rate_hz=100.0', f'sim.t_max={args.t_max}'])
+    sets = ['sim.control_rate_hz=100.0', 'sim.continuous=false', f'sim.t_max={args.t_max}']
+    s = load_scenario('paper.yaml', sets)
     t0 = time.perf_counter()
     ref = simulate(s).summary()
     wall = time.perf_counter() - t0

@@ -37,7 +37,7 @@ def main():
     print(f'paper run, continuous RK4 : {wall:.3f} s wall for {r.t_dock:.1f} s simulated '
           f'({steps} steps, {steps / wall:.0f} steps/s), docked={r.docked}  '
           f'[target < 1 s]')
-    z = load_scenario('paper.yaml', ['sim.control_rate_hz=100.0'])
+    z = load_scenario('paper.yaml', ['sim.control_rate_hz=100.0', 'sim.continuous=false'])
     wall_z, rz = best_of(lambda: simulate(z), args.repeat)
     print(f'paper run, ZOH 100 Hz     : {wall_z:.3f} s wall, docked={rz.docked}')
     x0 = (-100.0, 10.0, 2.6, 1.0, 0.0, 0.0)
