@@ -64,9 +64,10 @@ def test_import_scan_sees_nested_and_conditional_imports(tmp_path):
     assert imported_modules(f) == {'rclpy.node', 'geometry_msgs.msg', 'rosbags'}
 
 
-# Layers, lowest first: a module imports only from lower layers and its own folder.
-LAYERS = {'core': 0, 'config': 1, 'drivers': 1, 'ros': 2, 'bags': 3, 'nodes': 3, 'plots': 3,
-          'harness': 4, 'tools': 5}
+# Layers, lowest first: a module imports only from lower layers and its own folder. A
+# module not listed yet is taken as a harness-level one (it may import all but tools).
+LAYERS = {'core': 0, 'config': 1, 'drivers': 1, 'ros': 2, 'records': 2, 'bags': 3,
+          'nodes': 3, 'plots': 3, 'cluster': 3, 'harness': 4, 'tools': 5}
 PACKAGE = CORE.parent
 
 
@@ -99,5 +100,5 @@ def test_layers_import_downwards(path):
     if own == '__init__':
         return
     bad = sorted(m for m in package_imports(path)
-                 if m != own and m in LAYERS and LAYERS[m] >= LAYERS[own])
+                 if m != own and m in LAYERS and LAYERS[m] >= LAYERS.get(own, 4))
     assert not bad, f'{path.relative_to(PACKAGE)} ({own}) imports {bad}'
