@@ -5,7 +5,7 @@ import struct
 
 from auv_docking.ros import cdr
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -309,10 +309,7 @@ def test_named_values_decode_as_the_joint_state_rclpy_reads(names, data, t_ns):
 def test_pack_header_decodes_as_rclpy_reads_it(frame, t_ns):
     """Check pack_header (changing frame ids, no cache) against rclpy's deserialiser."""
     from auv_docking.ros.cdr import pack_header
-    if '\x00' in frame:  # CDR strings end at a NUL: refused, never sent cut short
-        with pytest.raises(ValueError, match='NUL'):
-            pack_header(t_ns, frame)
-        return
+    assume('\x00' not in frame)  # refused: test_nul_in_a_string_is_refused_everywhere
     m = deserialize_message(pack_header(t_ns, frame), Header)
     assert m.frame_id == frame and (m.stamp.sec, m.stamp.nanosec) == divmod(t_ns, 10**9)
 

@@ -56,8 +56,18 @@ def small_campaigns():
     out = {}
     for cfg in ('paper.yaml', 'anywhere.yaml'):
         s = load_scenario(cfg)
-        out[cfg] = summarize(run_campaign(s, 20, 7, (60.0, 150.0), workers=2))
+        c = run_campaign(s, 20, 7, (60.0, 150.0), workers=2)
+        out[cfg] = summarize(c)
+        out[cfg + ' runs'] = c
     return out
+
+
+def _percentile(xs, q):
+    """Return the q-th percentile of xs, linear between order statistics (by hand)."""
+    xs = sorted(xs)
+    pos = q / 100.0 * (len(xs) - 1)
+    k = int(pos)
+    return xs[k] if k + 1 == len(xs) else xs[k] + (pos - k) * (xs[k + 1] - xs[k])
 
 
 def test_campaign_statistics(small_campaigns):
@@ -69,7 +79,19 @@ def test_campaign_statistics(small_campaigns):
     # the paper's law: a large share never reaches the switch range; ours docks them all
     assert paper['failures']['never_switched'] >= 5
     assert anywhere['docked'] == 20 and anywhere['crossings']['runs'] == 0
-    assert paper['t_dock_percentiles']['p5'] <= paper['t_dock_median']
+    # the dock-time percentiles are those of the runs that docked (stage 3, a dock
+    # time), and only of them. Broken on purpose once: summarize() took the percentiles
+    # over all runs' t_dock (nan included): the paper campaign's p5 came out nan and
+    # the test failed.
+    for cfg, summ in (('paper.yaml', paper), ('anywhere.yaml', anywhere)):
+        res = small_campaigns[cfg + ' runs'].results
+        t_dock = [t for t, st in zip(res['t_dock'], res['stage']) if st == 3]
+        assert len(t_dock) == summ['docked'] and all(math.isfinite(t) for t in t_dock)
+        for q in (5, 25, 50, 75, 95):
+            assert summ['t_dock_percentiles'][f'p{q}'] == pytest.approx(
+                _percentile(t_dock, q), rel=1e-12)
+        assert summ['t_dock_median'] == summ['t_dock_percentiles']['p50']
+        assert summ['t_dock_percentiles']['p5'] < summ['t_dock_percentiles']['p95']
 
 
 def test_campaign_deterministic(small_campaigns):

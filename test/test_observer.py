@@ -1,6 +1,5 @@
 """The station observer (core.observer) and the hand-over rules of mode anywhere."""
 
-from dataclasses import replace
 import math
 
 from auv_docking.config import load_scenario
@@ -222,7 +221,42 @@ def test_observer_parameters_validated():
         load_scenario('anywhere.yaml', ['usbl.observer_rate=-1'])
     s = load_scenario('paper.yaml')
     assert not observer.enabled(s.usbl)  # the paper: off by default
-    assert replace(s.usbl, observer_bearing_rate=0.1).observer_bearing_rate == 0.1
+
+
+@pytest.mark.parametrize('kc, kb', [(0.0, 0.1), (0.3, 0.0)])
+def test_one_rate_alone_runs_the_observer_on_that_part_only(kc, kb):
+    """
+    Check one observer rate alone filters only its part.
+
+    usbl.observer_bearing_rate alone: the controller's laws see the bearing filtered
+    and the midpoint as measured; observer_rate alone: the other way round.
+
+    Broken on purpose once: enabled() reading only observer_rate: the bearing-only
+    case ran on the raw fixes (bearing turned by the full 0.4 rad) and the test failed.
+    """
+    s = load_scenario('paper.yaml', [f'usbl.observer_rate={kc}',
+                                     f'usbl.observer_bearing_rate={kb}'])
+    cs = controller.initial_state(s, started=True)
+    m0 = measure([30.0, 80.0, -1.4, 0.0, 0.0, 0.0], s)  # at rest
+    cs, out = controller.step(cs, m0, 0.0, 0.1, s)
+    assert out.m.t_l + out.m.t_r == pytest.approx(m0.t_l + m0.t_r, abs=1e-9)  # from the fixes
+    # the next fixes: the baseline turned by 0.4 rad and the midpoint moved by 3 m; the
+    # running-mean start gain at 0.1 s, 1/(0.1 + TAU0) = 5/s, takes 1 - exp(-0.5) of it
+    c, sn = math.cos(0.4), math.sin(0.4)
+    mid = (0.5 * (m0.t_l[0] + m0.t_r[0]) + 3.0, 0.5 * (m0.t_l[1] + m0.t_r[1]))
+    h = (0.5 * (m0.t_l[0] - m0.t_r[0]), 0.5 * (m0.t_l[1] - m0.t_r[1]))
+    h = (c * h[0] - sn * h[1], sn * h[0] + c * h[1])
+    m1 = m0._replace(t_l=(mid[0] + h[0], mid[1] + h[1]), t_r=(mid[0] - h[0], mid[1] - h[1]))
+    cs, out = controller.step(cs, m1, 0.1, 0.1, s)
+    g = 1.0 - math.exp(-0.5)
+    b0, b1 = observer.from_fixes(m0.t_l, m0.t_r)[2], observer.from_fixes(*out.m[:2])[2]
+    c_out = observer.from_fixes(*out.m[:2])[:2]
+    if kb > 0.0:  # the bearing moved by a fraction of the step, the midpoint by all of it
+        assert observer.wrap(b1 - b0) == pytest.approx(0.4 * g, rel=1e-9)
+        assert c_out == pytest.approx(mid, abs=1e-9)
+    else:
+        assert observer.wrap(b1 - b0) == pytest.approx(0.4, rel=1e-9)
+        assert c_out == pytest.approx((mid[0] - 3.0 + 3.0 * g, mid[1]), abs=1e-9)
 
 
 def test_wrap():

@@ -1,6 +1,7 @@
 """Onboard robustness, pure: fix propagation, gating, the real USBL model, safe states."""
 
 import math
+import random
 
 from auv_docking.config import load_scenario
 from auv_docking.core.fixes import FixTracker, propagate
@@ -8,7 +9,7 @@ from auv_docking.core.geometry import world_to_body
 from auv_docking.core.params import ParameterError, Scenario
 from auv_docking.core.runtime import ControllerRuntime, SAFE_WRENCH
 from auv_docking.core.simulate import simulate
-from auv_docking.core.supervisor import Stage
+from auv_docking.core.supervisor import ACTIVE, Stage
 from auv_docking.core.usbl import transponders_body
 from auv_docking.core.usbl_sim import UsblSimulator
 from hypothesis import given, settings, strategies as st
@@ -185,26 +186,92 @@ def test_stage2_overshoot_aborts():
     assert rt.stage == Stage.ABORTED and 'overshoot' in rt.cs.sup.reason
 
 
+# Faults the property test below puts into a step: (input, what is wrong) -> the fault.
+FAULTS = {
+    ('left', 'nan'): 'invalid_input', ('right', 'frame'): 'wrong_frame',
+    ('left', 'backwards'): 'stamp_backwards', ('right', 'far'): 'out_of_range',
+    ('twist', 'inf'): 'invalid_input', ('twist', 'fast'): 'out_of_range',
+}
+FAULT_SHARE = 0.2  # of the steps after the first
+
+
 @settings(max_examples=300, deadline=None)
 @given(data=st.data())
-def test_every_command_is_finite_and_within_the_limits(data):
-    """Check, over random fixes, velocities, gains and stamps, that commands stay bounded."""
-    gains = {f'stage1.K{i}': data.draw(st.floats(1e-4, 50.0)) for i in (1, 2, 3, 4)}
-    gains.update({f'stage2.K{i}': data.draw(st.floats(1e-4, 50.0)) for i in (5, 6, 7, 8)})
+def _commands_over_random_runs(data, tally):
+    """One random run: valid inputs with a known share of faults; tally what happened."""
+    gains = {f'{sec}.K{i}': getattr(getattr(PAPER, sec), f'K{i}') * 10.0 ** data.draw(
+        st.floats(-2.0, 2.0)) for sec, i in [('stage1', i) for i in (1, 2, 3, 4)]
+        + [('stage2', i) for i in (5, 6, 7, 8)]}  # the paper's gains / 100 to * 100
     gains['stage1.V_d'] = data.draw(st.floats(0.05, 5.0))
     s = PAPER.with_values(gains)
     rt = started(s)
-    num = st.floats(allow_nan=True, allow_infinity=True, width=64)
     lim = (s.actuation.tau_u_max, s.actuation.tau_v_max, s.actuation.tau_w_max)
+    delay = data.draw(st.floats(0.0, 0.3))  # fixes stamped at their measurement
+    rng = random.Random(data.draw(st.integers(0, 2 ** 32)))  # the faults: a known share
     t = 0.0
-    for _ in range(data.draw(st.integers(1, 12))):
-        t += data.draw(st.floats(-0.5, 2.0))
+    for k in range(data.draw(st.integers(3, 15))):
+        t += data.draw(st.floats(0.01, 0.5))  # stamps move forward
+        r, bearing = data.draw(st.floats(1.0, 300.0)), data.draw(st.floats(-math.pi, math.pi))
+        p, psi = (r * math.cos(bearing), r * math.sin(bearing)), data.draw(st.floats(-4, 4))
+        t_l, t_r = transponders_body(p, psi, s.station)
+        tw = (data.draw(st.floats(-3.0, 3.0)), data.draw(st.floats(-1.0, 1.0)),
+              data.draw(st.floats(-0.5, 0.5)))
+        fault = None
+        if k > 0 and rng.random() < FAULT_SHARE:
+            fault = rng.choice(sorted(FAULTS))
+        fixes = {'left': [t - delay, *t_l, 'base_link'], 'right': [t - delay, *t_r, 'base_link']}
+        twist = [t, *tw, 'base_link']
+        what = fault[1] if fault else None
+        bad = {'twist': twist, **fixes}[fault[0]] if fault else None
+        if what in ('nan', 'inf'):
+            bad[1] = math.nan if what == 'nan' else math.inf
+        elif what == 'frame':
+            bad[-1] = 'odom'
+        elif what == 'backwards':
+            bad[0] = -10.0  # older than any accepted fix
+        elif what == 'far':
+            bad[2] = 2.0 * s.safety.max_fix_range
+        elif what == 'fast':
+            bad[1] = 1.5 * s.safety.max_speed
+        rt.on_twist(*twist)
         for side in ('left', 'right'):
-            rt.on_fix(side, t + data.draw(st.floats(-1, 1)), data.draw(num), data.draw(num),
-                      data.draw(st.sampled_from(['base_link', 'odom'])))
-        rt.on_twist(t, data.draw(num), data.draw(num), data.draw(num), 'base_link')
-        tau = rt.step(t, 0.01).tau
-        assert all(math.isfinite(x) and abs(x) <= m for x, m in zip(tau, lim)), tau
+            rt.on_fix(side, *fixes[side])
+        active = rt.stage in ACTIVE
+        res = rt.step(t, 0.01)
+        assert all(math.isfinite(x) and abs(x) <= m for x, m in zip(res.tau, lim)), res.tau
+        if not active:
+            tally['inactive'] += 1
+            continue
+        if fault:
+            assert FAULTS[fault] in res.faults and res.tau == SAFE_WRENCH and res.out is None
+            tally['fault'] += 1
+        else:  # every good step runs the law: nothing of a fault is left over
+            assert res.faults == () and res.out is not None, (res.faults, k)
+            tally['law'] += 1
+            tally['stage2'] += rt.stage == Stage.STAGE2 or rt.cs.sup.t_switch is not None
+            tally['saturated'] += any(abs(x) > m for x, m in zip(res.out.tau_cmd, lim))
+
+
+def test_every_command_is_finite_and_within_the_limits():
+    """
+    Check every command is finite and within the limits, the law ran.
+
+    Check, over random gains, fixes within 300 m, velocities and forward stamps with
+    one step in five made bad, that the law runs on every good step, each bad one is
+    its fault with the safe wrench, and every command is finite and within the limits.
+
+    The share of steps that ran the law, were faults, and saturated is asserted, so
+    the test cannot pass on safe wrenches alone. Broken on purpose once: saturation
+    removed from actuation.applied: the test failed on the first saturated step.
+    """
+    tally = dict.fromkeys(('law', 'fault', 'inactive', 'stage2', 'saturated'), 0)
+    _commands_over_random_runs(tally=tally)
+    steps = sum(tally[k] for k in ('law', 'fault', 'inactive'))
+    assert tally['law'] >= 0.7 * steps, tally
+    assert 0.08 * steps <= tally['fault'] <= 0.3 * steps, tally
+    assert tally['saturated'] >= 0.1 * tally['law'], tally
+    assert tally['law'] - tally['saturated'] >= 0.02 * tally['law'], tally  # and unsaturated
+    assert tally['stage2'] >= 0.01 * tally['law'], tally
 
 
 def test_fix_blackout_in_stage1_safe_state_then_docks():
