@@ -1,8 +1,9 @@
 """
 Launch-free harness: run the node graph on sim time, in one process or as processes.
 
+    from auv_docking.config import load_scenario
     from auv_docking.harness import run_scenario
-    summary = run_scenario('paper.yaml', bag='out/bag', processes=False)
+    summary = run_scenario(load_scenario('paper.yaml'), bag='out/bag', processes=False)
 
 The effective scenario (file plus overrides) is written to a parameter file that every
 node reads through `--params-file`, exactly as `ros2 run` would. The harness's own node

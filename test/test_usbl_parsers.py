@@ -2,6 +2,7 @@
 
 import math
 
+from auv_docking.core.usbl import from_single
 from auv_docking.drivers import frames
 from auv_docking.drivers.fix import REASONS, Rejection, UsblFix
 from auv_docking.drivers.frames import Mounting
@@ -301,14 +302,9 @@ def test_mounting_accepts_pi():
     assert Mounting(yaw=math.pi).yaw == math.pi
 
 
-def test_world_ned_and_enu_agree():
-    mount = Mounting()
-    enu = frames.world_to_base_link([0.0, 10.0, -1.0], math.pi / 2, mount)
-    ned = frames.world_to_base_link([10.0, 0.0, 1.0], math.pi / 2, mount, frame='ned')
+def test_world_enu_to_base_link():
+    enu = frames.world_to_base_link([0.0, 10.0, -1.0], math.pi / 2, Mounting())
     assert_allclose(enu, [10.0, 0.0, -1.0], atol=1e-12)
-    assert_allclose(ned, enu, atol=1e-12)
-    with pytest.raises(ValueError, match='frame'):
-        frames.world_to_base_link([0, 0, 0], 0.0, mount, frame='xyz')
 
 
 def test_world_to_body_with_roll():
@@ -328,33 +324,15 @@ def test_wrap_and_compass():
 
 @pytest.mark.parametrize('yaw, d_i', [(0.0, (-1.0, 0.0)), (math.pi / 2, (0.0, -1.0)),
                                       (math.pi, (1.0, 0.0))])
-def test_left_right_from_direction(yaw, d_i):
+def test_single_transponder_suite_puts_t_l_on_the_left(yaw, d_i):
     # The vehicle faces the station straight ahead (10 m); d_I points from the
-    # station back towards the vehicle. Then t_l is on the left, t_r on the right.
-    t_l, t_r = frames.left_right_from_direction([10.0, 0.0], d_i, yaw, 2.0)
+    # station back towards the vehicle. Then t_l is on the left, t_r on the right
+    # (core.usbl.from_single, Sec. 2.3, with the body direction d = R(yaw)^T d_I).
+    c, s = math.cos(yaw), math.sin(yaw)
+    d = (c * d_i[0] + s * d_i[1], -s * d_i[0] + c * d_i[1])
+    t_l, t_r = from_single((10.0, 0.0), d, 2.0)
     assert_allclose(t_l, [10.0, 1.0], atol=1e-12)
     assert_allclose(t_r, [10.0, -1.0], atol=1e-12)
-
-
-def test_left_right_midpoint_and_separation_property():
-    rng = np.random.default_rng(1)
-    for _ in range(50):
-        t_s = rng.normal(size=2) * 20
-        ang = rng.uniform(-math.pi, math.pi)
-        d_i = np.array([math.cos(ang), math.sin(ang)])
-        t_l, t_r = frames.left_right_from_direction(t_s, d_i, rng.uniform(-3, 3), 3.0)
-        assert_allclose((t_l + t_r) / 2, t_s)
-        assert np.linalg.norm(t_r - t_l) == pytest.approx(3.0)
-
-
-@pytest.mark.parametrize('args, name', [
-    (([0.0, 0.0], [1.0, 1.0], 0.0, 1.0), 'd_inertial'),
-    (([0.0, 0.0], [1.0, 0.0], 0.0, 0.0), 'l_t'),
-    (([0.0, 0.0, 0.0], [1.0, 0.0], 0.0, 1.0), 't_s'),
-])
-def test_left_right_validation(args, name):
-    with pytest.raises(ValueError, match=name):
-        frames.left_right_from_direction(*args)
 
 
 def test_fix_is_frozen_and_validated():

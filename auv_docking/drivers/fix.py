@@ -12,7 +12,7 @@ Frames of ``UsblFix.position_device`` (all right-handed, z up):
   its fields map onto them; ``frames.device_to_base_link`` then applies the
   transducer mounting (lever arm and roll/pitch/yaw relative to base_link).
 - ``'enu'``: world axes east, north, up, origin at the device (the device has
-  already rotated by its own attitude). ``frames.world_to_body`` needs the
+  already rotated by its own attitude). ``frames.world_to_base_link`` needs the
   vehicle attitude to bring it into the body frame.
 """
 

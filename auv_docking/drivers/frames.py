@@ -24,9 +24,6 @@ import math
 from auv_docking.drivers.fix import UsblFix
 import numpy as np
 
-# S(1) of the paper: planar rotation by +90 degrees.
-S1 = np.array([[0.0, -1.0], [1.0, 0.0]])
-
 
 def wrap_angle(angle: float) -> float:
     """Wrap an angle [rad] to (-pi, pi]."""
@@ -49,12 +46,6 @@ def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 def compass_heading_to_yaw(heading: float) -> float:
     """Convert a compass heading [rad] (0 north, clockwise) to ENU yaw [rad], wrapped."""
     return wrap_angle(math.pi / 2.0 - heading)
-
-
-def ned_to_enu(p_ned: np.ndarray) -> np.ndarray:
-    """Reorder a north/east/down vector [m] into east/north/up."""
-    p = np.asarray(p_ned, dtype=float)
-    return np.array([p[1], p[0], -p[2]])
 
 
 @dataclass(frozen=True)
@@ -101,25 +92,18 @@ def device_to_base_link(p_device: np.ndarray, mounting: Mounting) -> np.ndarray:
 
 
 def world_to_base_link(p_world: np.ndarray, yaw: float, mounting: Mounting,
-                       roll: float = 0.0, pitch: float = 0.0,
-                       frame: str = 'enu') -> np.ndarray:
+                       roll: float = 0.0, pitch: float = 0.0) -> np.ndarray:
     """
     Map a world-axes vector from the device to the target into base_link [m].
 
-    ``p_world`` [m] has world axes ('enu', or 'ned' which is reordered first) and its
-    origin at the device. ``yaw``, ``roll``, ``pitch`` [rad] are the vehicle attitude
+    ``p_world`` [m] has ENU axes (the only world frame of a UsblFix) and its origin at
+    the device. ``yaw``, ``roll``, ``pitch`` [rad] are the vehicle attitude
     in ENU (yaw CCW from east; use ``compass_heading_to_yaw`` for a compass heading).
     The device rotation in ``mounting`` is not used (the device already removed its
     own attitude); its lever arm is: p_base = lever_arm + R(roll, pitch, yaw)^T p.
     """
-    if frame == 'ned':
-        p = ned_to_enu(p_world)
-    elif frame == 'enu':
-        p = np.asarray(p_world, dtype=float)
-    else:
-        raise ValueError(f"frame must be 'enu' or 'ned', got {frame!r}")
     r_wb = rpy_matrix(roll, pitch, yaw)
-    return np.asarray(mounting.lever_arm) + r_wb.T @ p
+    return np.asarray(mounting.lever_arm) + r_wb.T @ np.asarray(p_world, dtype=float)
 
 
 def fix_to_base_link(fix: UsblFix, mounting: Mounting, yaw: float = None,
@@ -129,33 +113,4 @@ def fix_to_base_link(fix: UsblFix, mounting: Mounting, yaw: float = None,
         return device_to_base_link(fix.position_device, mounting)
     if yaw is None:
         raise ValueError(f'yaw [rad, ENU] is required to convert a {fix.frame!r} fix')
-    return world_to_base_link(fix.position_device, yaw, mounting, roll, pitch, fix.frame)
-
-
-def left_right_from_direction(t_s: np.ndarray, d_inertial: np.ndarray, yaw: float,
-                              l_t: float) -> tuple:
-    """
-    Planar t_l, t_r [m] from the station midpoint and its direction of arrival, Sec. 2.3.
-
-    ``t_s`` (2,) [m] is the midpoint transponder in the body frame (x, y of FLU),
-    ``d_inertial`` (2,) the station's unit direction of arrival in ENU, ``yaw`` [rad]
-    the vehicle ENU yaw and ``l_t`` [m] the transponder separation L_t:
-    d = R(yaw)^T d_I, t_l = t_s - (L_t/2) S(1) d, t_r = t_s + (L_t/2) S(1) d.
-    With d pointing from the station out towards the approaching vehicle, t_l is on
-    the vehicle's left as it faces the station.
-    """
-    ts = np.asarray(t_s, dtype=float)
-    d_i = np.asarray(d_inertial, dtype=float)
-    if ts.shape != (2,) or not np.all(np.isfinite(ts)):
-        raise ValueError(f't_s must be a finite 2-vector [m], got {t_s!r}')
-    if d_i.shape != (2,) or not np.all(np.isfinite(d_i)):
-        raise ValueError(f'd_inertial must be a finite 2-vector, got {d_inertial!r}')
-    if abs(float(np.hypot(*d_i)) - 1.0) > 1e-6:
-        raise ValueError(f'd_inertial must be a unit vector, |d_inertial| = {np.hypot(*d_i)}')
-    if not math.isfinite(l_t) or l_t <= 0.0:
-        raise ValueError(f'l_t must be a finite positive length [m], got {l_t}')
-    c, s = math.cos(yaw), math.sin(yaw)
-    rot = np.array([[c, -s], [s, c]])
-    d = rot.T @ d_i
-    half = 0.5 * l_t * (S1 @ d)
-    return ts - half, ts + half
+    return world_to_base_link(fix.position_device, yaw, mounting, roll, pitch)

@@ -6,7 +6,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import JointState
 
 from . import cdr
 from ..core.supervisor import Stage
@@ -45,11 +44,6 @@ def point_msg(p, t_ns: int, frame: str, out=None) -> PointStamped:
     return msg
 
 
-def point_of(msg: PointStamped):
-    """Return (x, y) [m] of a PointStamped."""
-    return (msg.point.x, msg.point.y)
-
-
 def twist_msg(u: float, v: float, w: float, t_ns: int, frame: str = 'base_link', out=None):
     """Return a TwistStamped with linear.x = u, linear.y = v, angular.z = w."""
     msg = out if out is not None else TwistStamped()
@@ -57,11 +51,6 @@ def twist_msg(u: float, v: float, w: float, t_ns: int, frame: str = 'base_link',
     msg.header.frame_id = frame
     msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z = float(u), float(v), float(w)
     return msg
-
-
-def twist_of(msg: TwistStamped):
-    """Return (u, v, w) of a TwistStamped."""
-    return (msg.twist.linear.x, msg.twist.linear.y, msg.twist.angular.z)
 
 
 def wrench_msg(tau, t_ns: int, frame: str = 'base_link', out=None) -> WrenchStamped:
@@ -121,15 +110,6 @@ def state_msg(stage: Stage, reason: str, values: dict) -> DiagnosticStatus:
 def state_of(msg: DiagnosticStatus) -> dict:
     """Return the key/values of a docking/state message as a dict."""
     return {kv.key: kv.value for kv in msg.values}
-
-
-def named_values_msg(names, values, t_ns: int, out=None) -> JointState:
-    """Return a self-describing vector: JointState with name[] and position[]."""
-    msg = out if out is not None else JointState()
-    set_stamp(msg.header, t_ns)
-    msg.name = names if isinstance(names, list) else list(names)
-    msg.position = values
-    return msg
 
 
 def rpy_of_quaternion(q):
