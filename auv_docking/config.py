@@ -38,11 +38,22 @@ def config_dirs():
     yield Path(sys.prefix) / 'share' / PACKAGE / 'config'  # pip install .
 
 
+MAX_FILE_BYTES = 1_000_000  # parameter files larger than this are refused unparsed
+
+
 def find_config(name: str) -> Path:
-    """Return the path of a config given as a path or as a packaged file name."""
+    """
+    Return the path of a config given as a path or as a packaged file name.
+
+    A bare name ('paper.yaml') is looked for in the current folder, then among the
+    packaged configs; a name with a folder part ('/no/such/anywhere.yaml', './x.yaml')
+    is that file only, never swapped for a packaged one of the same name.
+    """
     p = Path(name)
     if p.is_file():
         return p
+    if p.name != name or not p.name:
+        raise FileNotFoundError(f'config {name!r}: no such file')
     for d in config_dirs():
         cand = d / p.name
         if cand.is_file():
@@ -51,21 +62,37 @@ def find_config(name: str) -> Path:
                             f'{", ".join(str(d) for d in config_dirs())})')
 
 
+def check_file_size(path, what: str = 'parameter file'):
+    """Raise ParameterError if the file is larger than MAX_FILE_BYTES (before parsing it)."""
+    try:
+        size = Path(path).stat().st_size
+    except OSError as e:
+        raise ParameterError(f'{path}: cannot read the {what}: {e.strerror}') from None
+    if size > MAX_FILE_BYTES:
+        raise ParameterError(f'{path}: {size} bytes, larger than the {MAX_FILE_BYTES} bytes '
+                             f'a {what} may have (refused unparsed)')
+
+
 def read_parameter_file(path) -> dict:
-    """Return the nested `/**` ros__parameters of a parameter file ({} if none)."""
+    """Return the nested `/**` ros__parameters of a parameter file (an error if none)."""
+    check_file_size(path)
     try:
         data = yaml.safe_load(Path(path).read_text())
     except yaml.YAMLError as e:
         raise ParameterError(f'{path}: not valid YAML: {e}') from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
+    except (OSError, UnicodeDecodeError) as e:
+        raise ParameterError(f'{path}: cannot read it: {e}') from None
+    if data is not None and not isinstance(data, dict):
         raise ParameterError(f'{path}: expected a ROS 2 parameter file (node: ros__parameters)')
-    block = data.get('/**', {})
+    block = (data or {}).get('/**', {})
     if not isinstance(block, dict) or (block and 'ros__parameters' not in block):
         raise ParameterError(f'{path}: "/**" must hold a ros__parameters mapping')
     params = block.get('ros__parameters', {}) if block else {}
-    return params or {}
+    if not isinstance(params, dict) or not params:
+        others = ', '.join(str(k) for k in (data or {}) if k != '/**')
+        raise ParameterError(f'{path}: no scenario in it (no "/**": ros__parameters block'
+                             + (f'; only {others}' if others else '') + ')')
+    return params
 
 
 def parse_overrides(items) -> dict:

@@ -9,7 +9,14 @@ The effective scenario (file plus overrides) is written to a parameter file that
 node reads through `--params-file`, exactly as `ros2 run` would. The harness's own node
 records every topic of the graph raw to a rosbag2 bag, calls docking/start once the
 graph is connected, and returns when docking/state reports docked or aborted, when sim
-time passes sim.t_max, or at the wall-clock timeout.
+time passes sim.t_max, or at the wall-clock timeout (start-up included).
+
+Faults at the edges (issue 13). Node processes run in a session of their own (a Ctrl-C
+in the terminal reaches the harness only, which stops them) and die with the harness
+(ros/run: PR_SET_PDEATHSIG and a watch of the parent's pid). SIGINT/SIGTERM at any
+moment stop the run between callbacks, close the bag, stop the nodes and raise
+interrupt.Interrupted; the temporary folder goes on every exit path (the node logs are
+kept only in a folder named by AUV_DOCKING_NODE_LOGS).
 """
 
 import os
@@ -31,9 +38,10 @@ import yaml
 from .bags.reader import SCENARIO_KEY
 from .bags.recorder import BagRecorder
 from .config import scenario_tree, scenario_yaml
+from .interrupt import Interrupted, SIGNALS
 from .ros import qos
 from .ros.convert import header_of_cdr, state_of
-from .ros.run import make_executor
+from .ros.run import child_setup, make_executor
 
 NODES = ('plant_simulator', 'usbl_simulator', 'docking_controller')
 
@@ -58,7 +66,7 @@ REQUIRED = (('sim/odom', 1, 1), ('usbl/left', 1, 1), ('usbl/right', 1, 1),
 
 
 class HarnessError(RuntimeError):
-    """The graph did not come up or a node failed."""
+    """The graph did not come up, a node failed or the run timed out."""
 
 
 def write_params_file(scenario, path, node_params=None):
@@ -126,6 +134,15 @@ class _Monitor(Node):
         self.create_timer(1.0, self._check_graph,
                           clock=rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME))
 
+    def time_out_after(self, seconds: float, message):
+        """Fail self.finished with HarnessError(message()) after `seconds` wall seconds."""
+        clock = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
+
+        def fire():
+            if not self.finished.done():
+                self.finished.set_exception(HarnessError(message()))
+        self.create_timer(max(seconds, 1e-3), fire, clock=clock)
+
     def _check_graph(self):
         msg = self.graph.dead() if self.graph is not None else None
         if msg and not self.finished.done():
@@ -159,12 +176,21 @@ class _Monitor(Node):
 def _spin_until(executor, predicate, timeout_s: float, what: str, stop=None):
     """Spin until predicate() holds; raise HarnessError after timeout_s wall seconds."""
     deadline = time.monotonic() + timeout_s
+    if stop is not None and stop.get('deadline') is not None:
+        deadline = min(deadline, stop['deadline'])
     while not predicate():
         if stop is not None and stop['signal'] is not None:
-            raise KeyboardInterrupt
+            raise Interrupted(stop['signal'])
         if time.monotonic() > deadline:
-            raise HarnessError(f'timed out after {timeout_s:.0f} s waiting for {what}')
+            raise HarnessError(f'timed out after {_waited(stop, timeout_s):.3g} s waiting '
+                               f'for {what}')
         executor.spin_once(timeout_sec=0.05)
+
+
+def _waited(stop, timeout_s: float) -> float:
+    if stop is not None and stop.get('t0') is not None:
+        return time.monotonic() - stop['t0']
+    return timeout_s
 
 
 def _spin_until_future(executor, future, timeout_s: float, what: str):
@@ -198,12 +224,17 @@ class Graph:
         if processes:
             env = dict(os.environ, AUV_DOCKING_EXECUTOR=os.environ.get(
                 'AUV_DOCKING_EXECUTOR', 'events'), AUV_DOCKING_SCHED=os.environ.get(
-                'AUV_DOCKING_SCHED', 'batch'))  # ros/run.set_scheduling
+                'AUV_DOCKING_SCHED', 'batch'),  # ros/run.set_scheduling
+                AUV_DOCKING_PARENT_PID=str(os.getpid()))  # ros/run: die with us
             for name in NODES:
                 log = open(Path(log_dir) / f'{name}.log', 'w+')
                 self.logs.append(log)
+                # a session of its own: a terminal's Ctrl-C reaches the harness only
                 self.procs.append(subprocess.Popen(_node_command(name) + args, env=env,
-                                                   stdout=log, stderr=subprocess.STDOUT))
+                                                   stdout=log, stderr=subprocess.STDOUT,
+                                                   stdin=subprocess.DEVNULL,
+                                                   start_new_session=True,
+                                                   preexec_fn=child_setup(os.getpid())))
         else:
             from .nodes.docking_controller import DockingController
             from .nodes.plant_simulator import PlantSimulator
@@ -215,30 +246,45 @@ class Graph:
         """Return a message naming a node process that has exited, or None."""
         for name, p, log in zip(NODES, self.procs, self.logs):
             if p.poll() is not None:
-                log.flush()
-                log.seek(0)
-                lines = log.read().strip().splitlines()
-                last = f': {lines[-1]}' if lines else ''
-                return f'{name} exited with {p.returncode}{last}'
+                return f'{name} exited with {p.returncode}{self.last_line(log)}'
         return None
 
+    @staticmethod
+    def last_line(log) -> str:
+        """Return ': <last line of a node log>' ('' if empty or closed)."""
+        if log.closed:
+            return ''
+        log.flush()
+        log.seek(0)
+        lines = log.read().strip().splitlines()
+        return f': {lines[-1]}' if lines else ''
+
+    def failures(self, codes) -> list:
+        """Return 'name exited with code: last log line' for each non-zero exit code."""
+        return [f'{name} exited with {c}{self.last_line(log)}'
+                for name, c, log in zip(NODES, codes, self.logs) if c not in (0, None)]
+
     def close(self, timeout_s: float = 10.0):
-        """Stop the nodes: destroy in-process nodes; SIGINT the processes and wait."""
+        """Stop the nodes: destroy in-process nodes; SIGTERM the processes and wait."""
         for n in self.nodes:
             n.destroy_node()
-        for p in self.procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
+        for p in self.procs:  # SIGTERM: a node still starting (before its handlers) dies
+            if p.poll() is None:  # quietly, where SIGINT would print a traceback
+                p.send_signal(signal.SIGTERM)
         codes = []
+        deadline = time.monotonic() + timeout_s
         for p in self.procs:
             try:
-                codes.append(p.wait(timeout=timeout_s))
+                codes.append(p.wait(timeout=max(0.1, deadline - time.monotonic())))
             except subprocess.TimeoutExpired:
                 p.kill()
                 codes.append(p.wait())
+        return codes
+
+    def close_logs(self):
+        """Close the node log files."""
         for log in self.logs:
             log.close()
-        return codes
 
 
 class _Live:
@@ -313,25 +359,33 @@ def run_scenario(scenario, bag=None, storage: str = 'mcap', processes: bool = Fa
     bag: folder of a new rosbag2 bag to record every topic into (None: no bag).
     processes: start the nodes as separate OS processes from their console scripts.
     """
-    if domain_id is not None:
-        os.environ['ROS_DOMAIN_ID'] = str(domain_id)
-    os.environ.setdefault('AUV_DOCKING_EXECUTOR', 'events')
-    wall_timeout_s = wall_timeout_s or max(120.0, 2.0 * scenario.sim.t_max)
-    tmp = Path(tempfile.mkdtemp(prefix='auv_docking_'))
-    params = write_params_file(scenario, tmp / 'params.yaml', LOCKSTEP)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    executor = make_executor(ctx)
-    monitor = graph = None
-    stop = {'signal': None, 'monitor': None}
-    restore = _stop_on_signals(stop)
+    stop = {'signal': None, 'monitor': None, 't0': time.monotonic(), 'deadline': None}
+    restore = _stop_on_signals(stop)  # first: a signal from here on ends the run cleanly
+    tmp = ctx = executor = monitor = graph = None
+    failing = False
+    failed = []
     try:
+        if domain_id is not None:
+            os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+        os.environ.setdefault('AUV_DOCKING_EXECUTOR', 'events')
+        if wall_timeout_s is not None:
+            stop['deadline'] = stop['t0'] + wall_timeout_s
+        wall_timeout_s = wall_timeout_s or max(120.0, 2.0 * scenario.sim.t_max)
+        _sweep_stale_tmp()
+        tmp = Path(tempfile.mkdtemp(prefix=f'{TMP_PREFIX}{os.getpid()}_'))
+        params = write_params_file(scenario, tmp / 'params.yaml', LOCKSTEP)
+        ctx = Context()
+        rclpy.init(context=ctx)
+        executor = make_executor(ctx)
         monitor = _Monitor(ctx, bag, storage, scenario.sim.t_max)
         stop['monitor'] = monitor
         if monitor.recorder is not None:
             # the bag carries its scenario, so docking_evaluate/plot need no --config
             monitor.recorder.set_custom_data(SCENARIO_KEY, scenario_yaml(scenario))
-        graph = Graph(params, ctx, processes, tmp)
+        _raise_if_stopped(stop)
+        logs = os.environ.get('AUV_DOCKING_NODE_LOGS') or tmp  # kept when named
+        Path(logs).mkdir(parents=True, exist_ok=True)
+        graph = Graph(params, ctx, processes, logs)
         for n in [monitor] + graph.nodes:
             executor.add_node(n)
         _spin_until(executor, lambda: _check(graph) or monitor.graph_ready(), 60.0,
@@ -348,22 +402,67 @@ def run_scenario(scenario, bag=None, storage: str = 'mcap', processes: bool = Fa
             raise HarnessError(f'docking/start refused: {fut.result().message}')
         wall0 = time.perf_counter()
         monitor.watch(graph)
-        _spin_until_future(executor, monitor.finished, wall_timeout_s, 'the run to end')
+        left = wall_timeout_s if stop['deadline'] is None else stop['deadline'] - time.monotonic()
+        monitor.time_out_after(left, lambda: f'timed out after '
+                               f'{time.monotonic() - stop["t0"]:.3g} s waiting for the run '
+                               f'to end')
+        _spin_until_future(executor, monitor.finished, left + 5.0, 'the run to end')
+        _raise_if_stopped(stop)
         wall = time.perf_counter() - wall0
         if monitor.recorder is not None:
             _drain(executor)
         return _summary(monitor, live, scenario, wall)
-    finally:
-        restore()
-        if monitor is not None and monitor.recorder is not None:
-            monitor.recorder.close()
-        codes = graph.close() if graph is not None else []
-        executor.shutdown()
-        if monitor is not None:
-            monitor.destroy_node()
-        ctx.try_shutdown()
-        if any(c not in (0, None) for c in codes):
-            raise HarnessError(f'a node process exited with codes {codes} (logs in {tmp})')
+    except KeyboardInterrupt:  # the in-process nodes' future, or a signal before ours
+        failing = True
+        raise Interrupted(stop['signal'] or signal.SIGINT) from None
+    except BaseException:
+        failing = True  # this error, not the exit codes of the nodes stopped after it
+        raise
+    finally:  # still under the flag-only handlers: a second signal cannot cut this short
+        try:
+            if monitor is not None and monitor.recorder is not None:
+                monitor.recorder.close()
+            codes = graph.close() if graph is not None else []
+            failed = graph.failures(codes) if graph is not None else []
+            if graph is not None:
+                graph.close_logs()
+            if executor is not None:
+                executor.shutdown()
+            if monitor is not None:
+                monitor.destroy_node()
+            if ctx is not None:
+                ctx.try_shutdown()
+        finally:
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
+            restore()
+        if stop['signal'] is not None:
+            raise Interrupted(stop['signal']) from None
+        if failed and not failing:
+            raise HarnessError('a node process failed: ' + '; '.join(failed))
+
+
+TMP_PREFIX = 'auv_docking_run_'  # + pid of the harness + '_' + random
+
+
+def _sweep_stale_tmp():
+    """Remove run folders left by a harness that was killed (SIGKILL: no clean-up)."""
+    root = Path(tempfile.gettempdir())
+    for d in root.glob(f'{TMP_PREFIX}*_*'):
+        pid = d.name[len(TMP_PREFIX):].partition('_')[0]
+        try:
+            if not pid.isdigit() or d.stat().st_uid != os.getuid():
+                continue
+            os.kill(int(pid), 0)  # alive (or not ours to signal): keep
+        except ProcessLookupError:
+            shutil.rmtree(d, ignore_errors=True)
+        except OSError:
+            continue
+
+
+def _raise_if_stopped(stop: dict):
+    if stop['signal'] is not None:
+        raise Interrupted(stop['signal'])
 
 
 def _stop_on_signals(stop: dict):
@@ -378,13 +477,14 @@ def _stop_on_signals(stop: dict):
     import threading
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
-    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.getsignal(s) for s in SIGNALS}
 
     def handler(signum, frame):
-        stop['signal'] = signum
+        if stop['signal'] is None:
+            stop['signal'] = signum
         m = stop.get('monitor')
         if m is not None and not m.finished.done():
-            m.finished.set_exception(KeyboardInterrupt())
+            m.finished.set_result(False)  # the caller raises Interrupted from the flag
     for s in old:
         signal.signal(s, handler)
 

@@ -82,7 +82,7 @@ def test_bag_holds_every_topic_with_types_and_counts(tmp_path):
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
 def test_signal_mid_run_closes_the_bag(tmp_path, sig):
-    """Check SIGTERM/SIGINT mid-run: exit 130, no traceback, the bag complete and readable."""
+    """Check SIGTERM/SIGINT mid-run: exit 143/130, no traceback, the bag complete, readable."""
     bag = tmp_path / 'bag'
     env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()), ROS_LOG_DIR=str(tmp_path))
     p = subprocess.Popen([sys.executable, '-m', 'auv_docking.tools.scenario', '--bag',
@@ -96,7 +96,7 @@ def test_signal_mid_run_closes_the_bag(tmp_path, sig):
         out, err = p.communicate(timeout=60)
     finally:
         p.kill()
-    assert p.returncode == 130, err
+    assert p.returncode == 128 + sig, err
     assert 'Traceback' not in err and 'error: interrupted' in err
     data = read_topics(bag)
     assert len(data['cmd/wrench'].messages) > 100

@@ -1,13 +1,13 @@
 """
 usbl_driver over real links (pty, UDP, TCP on loopback) and real DDS.
 
-Each graph runs on its own ROS_DOMAIN_ID (60-69) with LOCALHOST discovery. Expected
+Each graph runs on its own ROS_DOMAIN_ID (ros_util.next_domain_id: the range in
+AUV_DOCKING_TEST_DOMAINS, else one per process) with LOCALHOST discovery. Expected
 values are computed here from the sentences by hand (rotations written out), not
 with the driver's frame helpers.
 """
 
 from contextlib import contextmanager
-import itertools
 import math
 import os
 from pathlib import Path
@@ -30,12 +30,11 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_util import collector, ros_graph, wait_until
+from ros_util import collector, next_domain_id, ros_graph, wait_until
 from sensor_msgs.msg import Imu
 
 ROOT = Path(__file__).resolve().parent.parent
 os.environ.setdefault('ROS_LOG_DIR', '/tmp/roslog_driver')
-DOMAINS = itertools.cycle(range(60, 70))
 NS = 1_000_000_000
 DAY_CS = 8_640_000  # [cs] one day in centiseconds
 
@@ -116,7 +115,7 @@ class Probe:
 def driver_graph(**params):
     """Yield (driver, probe, context) with the driver connected and matched to the probe."""
     params.setdefault('diagnostics_period_s', 0.1)
-    with ros_graph(next(DOMAINS)) as (ctx, add):
+    with ros_graph(next_domain_id()) as (ctx, add):
         probe = Probe(ctx, add)
         drv = add(UsblDriver(context=ctx, parameter_overrides=[
             Parameter(k.replace('__', '.'), value=v) for k, v in params.items()]))
@@ -400,7 +399,7 @@ def test_transponder_and_direction_suite_matches_core_from_single():
 ])
 def test_bad_parameter_rejected_naming_it(name, value):
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=next(DOMAINS))
+    rclpy.init(context=ctx, domain_id=next_domain_id())
     try:
         with pytest.raises(ParameterError, match=name):
             node = UsblDriver(context=ctx, parameter_overrides=[Parameter(name, value=value)])
@@ -410,7 +409,7 @@ def test_bad_parameter_rejected_naming_it(name, value):
 
 
 def _run_driver(params_file: Path, timeout: float = 60.0):
-    env = {**os.environ, 'PYTHONPATH': str(ROOT), 'ROS_DOMAIN_ID': str(next(DOMAINS)),
+    env = {**os.environ, 'PYTHONPATH': str(ROOT), 'ROS_DOMAIN_ID': str(next_domain_id()),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     return subprocess.run(
         [sys.executable, '-m', 'auv_docking.nodes.usbl_driver', '--ros-args',
@@ -434,7 +433,7 @@ def test_setup_declares_the_console_script():
 def test_example_config_is_valid_and_a_missing_port_is_reported(tmp_path):
     ctx = Context()
     example = ROOT / 'config' / 'usbl_driver_example.yaml'
-    rclpy.init(context=ctx, domain_id=next(DOMAINS),
+    rclpy.init(context=ctx, domain_id=next_domain_id(),
                args=['--ros-args', '--params-file', str(example), '-p',
                      f'serial_port:={tmp_path / "no_such_port"}', '-p',
                      'diagnostics_period_s:=0.1'])

@@ -23,6 +23,8 @@ import math
 from .params import Usbl
 
 HISTORY_S = 30.0  # [s] velocity history kept for delayed fixes
+HISTORY_N = 8192  # samples at most (memory bounded whatever the input rate: at 100 Hz
+#                   the whole 30 s; above 273 Hz less, older fixes hold the oldest sample)
 TIME_EPS = 1e-9  # [s] times closer than this are the same instant (stamps are in ns)
 
 
@@ -57,7 +59,7 @@ class FixTracker:
     def __init__(self, params: Usbl):
         self.params = params
         self.tracks = {}
-        self.vel = deque()  # (t [s], u, v, w), increasing t
+        self.vel = deque(maxlen=HISTORY_N)  # (t [s], u, v, w), increasing t
 
     def add_velocity(self, t: float, u: float, v: float, w: float):
         """Record the body velocity measured at t [s] (held until the next sample)."""

@@ -234,6 +234,9 @@ class Safety:
                                     hi=1e6)
     max_speed: float = positive(20.0, 'm/s', 'a velocity above this (or a yaw rate above '
                                 'this in rad/s) is invalid', hi=1000.0)
+    max_stamp_ahead: float = nonneg(1.0, 's', 'a message stamped more than this ahead of '
+                                    'the node clock (lockstep: of the step being computed) '
+                                    'is invalid', hi=3600.0)
 
 
 SECTIONS = {
@@ -321,6 +324,8 @@ def _check_range(name: str, f, value):
         return
     values = value if isinstance(value, tuple) else (value,)
     for x in values:
+        if isinstance(x, str) and not x.strip():  # a frame_id '' matches nothing sent
+            raise ParameterError(f'{name} must not be empty')
         if isinstance(x, bool) or isinstance(x, str):
             continue
         lo, hi = m['lo'], m['hi']

@@ -15,6 +15,12 @@ own when the inputs are good again:
 - 'invalid_input': the last message of an input was NaN/inf (dropped);
 - 'wrong_frame': the last message of an input was not in safety.frame_id (dropped);
 - 'stamp_backwards': the last message of an input was older than its predecessor;
+- 'stamp_ahead': the last message of an input was stamped more than
+  safety.max_stamp_ahead after `now` (the node clock; in lockstep the step being
+  computed), when the caller gives `now`. Such a stamp never becomes the input's latest
+  stamp; and an accepted stamp that `now` has fallen behind by more than that (the clock
+  went back) is forgotten with what was built on it, so good input is taken again at
+  once, whatever stamps came before;
 - 'coincident_transponders': |t_l - t_r| < safety.min_baseline_ratio L_t (and always
   below 1 um, where the laws would divide by zero);
 - 'out_of_range': the last fix was beyond safety.max_fix_range, or the last velocity
@@ -78,15 +84,19 @@ class ControllerRuntime:
         """Count a rejected input by reason."""
         self.counts[key] = self.counts.get(key, 0) + 1
 
-    def _check(self, name: str, t: float, frame: str, *values) -> str | None:
+    def _check(self, name: str, t: float, frame: str, values, now=None) -> str | None:
         sf = self.s.safety
         limit = sf.max_speed if name == 'twist' else sf.max_fix_range
+        if now is not None and self.last_stamp[name] > now + sf.max_stamp_ahead:
+            self._forget(name)  # the clock went back past what was accepted
         if not finite(t, *values):
             why = 'invalid_input'
         elif any(abs(x) > limit for x in values):
             why = 'out_of_range'
         elif frame != sf.frame_id:
             why = 'wrong_frame'
+        elif now is not None and t > now + sf.max_stamp_ahead:
+            why = 'stamp_ahead'
         elif t < self.last_stamp[name]:
             why = 'stamp_backwards'
         else:
@@ -97,9 +107,20 @@ class ControllerRuntime:
         self.count(f'{name}_{why}')
         return why
 
-    def on_fix(self, side: str, t_m: float, x: float, y: float, frame: str) -> str | None:
-        """Take a fix of 'left'/'right' stamped t_m [s]; return a rejection reason."""
-        why = self._check(side, t_m, frame, x, y)
+    def _forget(self, name: str):
+        """Drop an input's latest stamp and the estimates built on it (clock went back)."""
+        self.count(f'{name}_clock_back')
+        self.last_stamp[name] = -math.inf
+        if name == 'twist':
+            self.twist = None
+            self.tracker.vel.clear()
+        else:
+            self.tracker.tracks.pop(name, None)
+
+    def on_fix(self, side: str, t_m: float, x: float, y: float, frame: str,
+               now: float | None = None) -> str | None:
+        """Take a fix of 'left'/'right' stamped t_m [s] (`now` [s]: see stamp_ahead)."""
+        why = self._check(side, t_m, frame, (x, y), now)
         if why is not None:
             return why
         why = self.tracker.add_fix(side, t_m, (x, y))
@@ -107,9 +128,10 @@ class ControllerRuntime:
             self.count(f'{side}_{why}')
         return why
 
-    def on_twist(self, t: float, u: float, v: float, w: float, frame: str) -> str | None:
+    def on_twist(self, t: float, u: float, v: float, w: float, frame: str,
+                 now: float | None = None) -> str | None:
         """Take a body velocity stamped t [s]; return a rejection reason."""
-        why = self._check('twist', t, frame, u, v, w)
+        why = self._check('twist', t, frame, (u, v, w), now)
         if why is None:
             self.twist = (t, u, v, w)
             self.tracker.add_velocity(t, u, v, w)

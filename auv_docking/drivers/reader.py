@@ -37,6 +37,7 @@ class LinkStatus:
     failed_opens: int = 0  # open attempts that failed
     too_long: int = 0  # over-long lines dropped by the framer
     error: str = ''  # last open error, '' if none
+    kernel_drops: int = 0  # UDP: datagrams the kernel dropped (SO_RXQ_OVFL)
 
     @property
     def reconnects(self) -> int:
@@ -90,9 +91,18 @@ class LinkReader:
             self._on_status(new)
 
     def _observe(self) -> None:
-        """Count a connect or a drop from a change of is_connected."""
+        """Count a connect or a drop from a change of is_connected (and TCP's failures)."""
         up = self.transport.is_connected
         s = self.status
+        if self._reconnects_itself:  # the TCP client's own connect failures and their text
+            t = self.transport
+            if t.failed_connects != s.failed_opens or (t.last_error and t.last_error != s.error):
+                self._report(failed_opens=t.failed_connects, error=t.last_error[:200] or s.error)
+                s = self.status
+        drops = getattr(self.transport, 'kernel_drops', 0)
+        if drops != s.kernel_drops:
+            self._report(kernel_drops=drops)
+            s = self.status
         if up and not s.connected:
             self._report(connected=True, connects=s.connects + 1, error='')
         elif not up and s.connected:

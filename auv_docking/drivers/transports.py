@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import math
 import select
 import socket
+import struct
 import time
 
 import serial
@@ -87,8 +88,18 @@ class SerialTransport:
             self._port = None
 
 
+SO_RXQ_OVFL = getattr(socket, 'SO_RXQ_OVFL', 40)  # Linux: drops counter on each datagram
+
+
 class UdpTransport:
-    """UDP receiver bound to host:port; each read returns at most one datagram."""
+    """
+    UDP receiver bound to host:port; each read returns at most one datagram.
+
+    The bind is exclusive (no SO_REUSEADDR): a second receiver on the port fails at
+    open() instead of silently taking the fix stream. With SO_RXQ_OVFL (Linux) every
+    datagram carries the kernel's count of datagrams dropped on this socket for want of
+    buffer space; ``kernel_drops`` is the latest.
+    """
 
     def __init__(self, host: str = '0.0.0.0', port: int = 0, max_datagram: int = 65535):
         """Remember the address; port 0 lets the OS choose (see ``address``)."""
@@ -98,13 +109,24 @@ class UdpTransport:
         self.port = port
         self.max_datagram = max_datagram
         self._sock = None
+        self.kernel_drops = 0  # datagrams the kernel dropped (SO_RXQ_OVFL)
+        self._ovfl = False
 
     def open(self) -> None:  # noqa: A003 (same name as pyserial and sockets use)
-        """Bind the socket."""
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._sock.bind((self.host, self.port))
-        self._sock.setblocking(False)
+        """Bind the socket (OSError EADDRINUSE if another socket has the port)."""
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            sock.bind((self.host, self.port))
+        except OSError:
+            sock.close()
+            raise
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+            self._ovfl = True
+        except OSError:  # pragma: no cover - not Linux
+            self._ovfl = False
+        sock.setblocking(False)
+        self._sock = sock
 
     @property
     def address(self) -> tuple:
@@ -124,9 +146,15 @@ class UdpTransport:
         if not ready:
             return b''
         try:
-            data, _ = self._sock.recvfrom(self.max_datagram)
+            if not self._ovfl:
+                data, _ = self._sock.recvfrom(self.max_datagram)
+                return data
+            data, anc, _, _ = self._sock.recvmsg(self.max_datagram, socket.CMSG_SPACE(4))
         except (BlockingIOError, InterruptedError):
             return b''
+        for level, kind, value in anc:
+            if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(value) >= 4:
+                self.kernel_drops = struct.unpack('I', value[:4])[0]
         return data
 
     def close(self) -> None:
@@ -158,6 +186,8 @@ class TcpClientTransport:
         self._wanted = False
         self.connects = 0  # successful connections so far
         self.drops = 0  # connections lost or refused so far
+        self.failed_connects = 0  # connect attempts that failed
+        self.last_error = ''  # text of the last connect failure ('' after a connect)
 
     def open(self) -> None:  # noqa: A003 (same name as pyserial and sockets use)
         """Start connecting; the first attempt is made now, later ones on read()."""
@@ -179,13 +209,17 @@ class TcpClientTransport:
         """Attempt one connection; on failure schedule the next one."""
         try:
             sock = socket.create_connection((self.host, self.port), self.connect_timeout)
-        except OSError:
+        except OSError as err:
+            self.failed_connects += 1
+            self.last_error = f'connect to {self.host}:{self.port}: ' \
+                              f'{err.strerror or type(err).__name__}'
             self._failed()
             return False
         sock.setblocking(False)
         self._sock = sock
         self._failures = 0
         self.connects += 1
+        self.last_error = ''
         return True
 
     def _failed(self) -> None:

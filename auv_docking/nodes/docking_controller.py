@@ -108,10 +108,10 @@ class DockingController(Node):
         except ValueError:
             self.health.count(f'rejected_{side}_malformed')
             return
-        why = self.rt.on_fix(side, t_ns * 1e-9, x, y, frame)
+        why = self.rt.on_fix(side, t_ns * 1e-9, x, y, frame, now=self.input_now_s())
         if why is not None:
             self.health.count(f'rejected_{side}_{why}')
-        if self.gate:
+        if self.gate and why != 'stamp_ahead':  # a stamp from the future is no step's input
             self.run(self.gate.on_fix(side, t_ns))
 
     def on_twist(self, raw: bytes):
@@ -122,11 +122,24 @@ class DockingController(Node):
         except ValueError:
             self.health.count('rejected_twist_malformed')
             return
-        why = self.rt.on_twist(t_ns * 1e-9, u, v, w, frame)
+        why = self.rt.on_twist(t_ns * 1e-9, u, v, w, frame, now=self.input_now_s())
         if why is not None:
             self.health.count(f'rejected_twist_{why}')
-        if self.gate:
+        if self.gate and why != 'stamp_ahead':
             self.run(self.gate.on_twist(t_ns))
+
+    def input_now_s(self) -> float:
+        """
+        Return the time [s] input stamps may not run ahead of (safety.max_stamp_ahead).
+
+        The node clock; in lockstep the step being computed: the pending marker's, else
+        the one after the last step run (the plant sends step k + 1 only after command k).
+        """
+        if not self.gate:
+            return self.get_clock().now().nanoseconds * 1e-9
+        nxt = self.gate.step_ns() + int(round(self.period * 1e9))
+        pending = self.gate.pending_ns
+        return max(nxt, pending if pending is not None else -1) * 1e-9
 
     def run(self, due):
         """Lockstep: run the step the gate found due (a stamp [ns]); resend on RESEND."""
@@ -142,6 +155,9 @@ class DockingController(Node):
             listed = convert.frame_of_cdr(raw)
         except ValueError:
             self.health.count('rejected_ready_malformed')
+            return
+        if t_ns * 1e-9 > self.input_now_s() + self.scenario.safety.max_stamp_ahead:
+            self.health.count('rejected_ready_stamp_ahead')
             return
         self.run(self.gate.on_ready(t_ns, listed))
 

@@ -99,6 +99,8 @@ class UsblDriverOptions:
     queue_size: int = param(1000, 'lines', 'lines buffered between reader and node', lo=1,
                             hi=1_000_000)
     diagnostics_period_s: float = positive(1.0, 's', 'period of /diagnostics')
+    stale_after_s: float = positive(5.0, 's', 'no line for this long: /diagnostics WARN '
+                                              '(a silent device)', hi=86400.0)
 
 
 def check_driver_options(o: UsblDriverOptions) -> None:
@@ -108,9 +110,40 @@ def check_driver_options(o: UsblDriverOptions) -> None:
             raise ParameterError(f'{name} must not be empty')
     if o.left_id == o.right_id:
         raise ParameterError(f'left_id and right_id are both {o.left_id!r}')
-    if o.transport == 'serial' and not o.serial_port:
-        raise ParameterError('serial_port must not be empty with transport serial')
+    if o.transport == 'serial':
+        check_serial_url(o.serial_port)
+    else:
+        check_host(o.host, o.port, o.transport)
     if o.reconnect_backoff_max_s < o.reconnect_backoff_s:
         raise ParameterError(
             f'reconnect_backoff_max_s = {o.reconnect_backoff_max_s} is below '
             f'reconnect_backoff_s = {o.reconnect_backoff_s}')
+
+
+def check_serial_url(url: str) -> None:
+    """Raise ParameterError for a serial_port no device can ever have (bad URL scheme)."""
+    if not url.strip():
+        raise ParameterError('serial_port must not be empty with transport serial')
+    scheme, sep, _ = url.partition('://')
+    if sep:
+        import importlib
+        import serial
+        for pkg in serial.protocol_handler_packages:
+            try:
+                importlib.import_module(f'{pkg}.protocol_{scheme}')
+                return
+            except ImportError:
+                continue
+        raise ParameterError(f'serial_port {url!r}: no pyserial URL handler for '
+                             f'{scheme!r}:// (a device path or e.g. rfc2217://, socket://)')
+
+
+def check_host(host: str, port: int, transport: str) -> None:
+    """Raise ParameterError if host does not resolve to an IPv4 address."""
+    import socket
+    try:
+        socket.getaddrinfo(host, port, socket.AF_INET,
+                           socket.SOCK_DGRAM if transport == 'udp' else socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError, ValueError) as e:
+        raise ParameterError(f'host {host!r} ({transport}): not an address or a name that '
+                             f'resolves: {getattr(e, "strerror", None) or e}') from None

@@ -33,10 +33,12 @@ give the direction of arrival I_d and the baseline L_t.
 """
 
 import queue
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
@@ -105,6 +107,12 @@ class UsblDriver(Node):
             transport, backoff = make_transport(o)
         except ValueError as err:  # the drivers' own checks, e.g. a bad serial URL
             raise ParameterError(str(err)) from None
+        if o.transport == 'udp':  # bound now: a port taken by another receiver fails here
+            try:
+                transport.open()
+            except OSError as err:
+                raise ParameterError(f'cannot bind UDP {o.host}:{o.port}: '
+                                     f'{err.strerror or err}') from None
         self.clock_offset = ClockOffset(o.clock_window, o.clock_reset_s)
         self.attitude = AttitudeHistory()
         self.link = LinkStatus()
@@ -121,6 +129,10 @@ class UsblDriver(Node):
         self.lines = queue.Queue(maxsize=o.queue_size)
         self.overflows = 0  # lines the reader could not queue (written by the reader)
         self.guard = self.create_guard_condition(self.drain)
+        self.last_line_t = None  # steady time [s] of the last line (stale_after_s)
+        self.t_started = time.monotonic()
+        self.create_timer(o.diagnostics_period_s, self.update_health,
+                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
         self.reader = LinkReader(transport, self.on_line, self.on_link_status, o.max_line,
                                  backoff, now=self.now_s)
         self.reader.start()
@@ -178,6 +190,7 @@ class UsblDriver(Node):
     def handle_line(self, line: bytes, t_recv: float):
         """Parse, convert and publish one line, or count why it was dropped."""
         self.health.count('lines')
+        self.last_line_t = time.monotonic()
         result = parse_line(line, self.opts.format, self.parser_cfg)
         if not is_fix(result):
             self.health.count(f'rejected.{result.reason}')
@@ -211,6 +224,13 @@ class UsblDriver(Node):
         message = 'connected' if s.connected else 'disconnected, reconnecting'
         if not s.connected and s.error:
             message += f': {s.error}'
+        if not s.connected and s.failed_opens > 0:
+            level = DiagnosticStatus.ERROR
+        quiet = time.monotonic() - (self.last_line_t or self.t_started)
+        if s.connected and quiet > self.opts.stale_after_s:
+            level = DiagnosticStatus.WARN
+            message = f'connected, no line for {quiet:.0f} s (stale_after_s ' \
+                      f'{self.opts.stale_after_s:g})'
         offset = self.clock_offset.offset
         self.health.set_status(
             level, message, connected=s.connected, connects=s.connects,
@@ -218,6 +238,7 @@ class UsblDriver(Node):
             clock_offset_s='' if offset is None else f'{offset:.6f}')
         self.health.counts['rejected.too_long'] = s.too_long
         self.health.counts['rejected.queue_overflow'] = self.overflows
+        self.health.counts['rejected.kernel_drops'] = s.kernel_drops
 
     def close(self):
         """Stop the reader thread, which closes the link; safe to call twice."""

@@ -1,13 +1,32 @@
-"""Run one node as a program: the demo_nodes_py main(), with start-up errors as one line."""
+"""
+Run one node as a program: the demo_nodes_py main(), with start-up errors as one line.
+
+Signals: SIGINT and SIGTERM are ours from the first line of run_node (whatever the
+parent left them as: `cmd &` and nohup start a program with SIGINT ignored), and rclpy
+installs none. A signal only asks the spin loop to stop between callbacks; the node is
+then detached, destroyed and the context shut down, so no callback runs into a context
+shut down under it (no FATAL line), and the exit code is 0. A node started by the
+harness (AUV_DOCKING_PARENT_PID) also stops when that parent is gone, and the harness
+sets PR_SET_PDEATHSIG for it (harness.child_setup). Parameter files are checked before
+rcl parses them (ros/paramfiles).
+"""
 
 import os
+import signal
 import sys
+import threading
 
 import rclpy
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from .paramfiles import check_node_blocks, params_files_of
+from ..config import check_file_size
 from ..core.params import ParameterError
+from ..interrupt import PENDING
+
+EXIT_GRACE_S = 5.0  # [s] longest clean-up after a stop request before exiting anyway
 
 
 def make_executor(context=None):
@@ -44,40 +63,123 @@ def set_scheduling():
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
 
-def spin(executor, context):
-    """
-    Spin until shutdown (Ctrl-C, SIGTERM or rclpy.shutdown()).
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
-    The EventsExecutor's own spin() does not return on shutdown in this rclpy build and
-    keeps a core busy; spin_once with a timeout in a loop does neither.
+
+def _libc_prctl():
+    try:
+        import ctypes
+        return ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        return None
+
+
+_PRCTL = _libc_prctl()  # resolved once here: a forked child only calls it
+
+
+def set_parent_death_signal(sig) -> bool:
+    """Ask Linux to send sig to this process when its parent dies; return whether set."""
+    return _PRCTL is not None and _PRCTL(PR_SET_PDEATHSIG, int(sig), 0, 0, 0) == 0
+
+
+def child_setup(parent_pid: int):
     """
-    if isinstance(executor, SingleThreadedExecutor):
-        executor.spin()
-        return
-    while context.ok():
+    Return a Popen preexec_fn: die with parent_pid, default SIGINT/SIGTERM handling.
+
+    Set between fork and exec, so it holds during the second of imports before
+    run_node (a harness killed then no longer leaves a node behind). It only calls
+    prctl and signal.signal; os._exit if the parent is already gone.
+    """
+    def setup():
+        set_parent_death_signal(signal.SIGTERM)
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, signal.SIG_DFL)
+        if os.getppid() != parent_pid:
+            os._exit(1)
+    return setup
+
+
+class StopRequest:
+    """SIGINT/SIGTERM, or the parent gone: ask the spin loop to stop (never raise)."""
+
+    def __init__(self):
+        self.reason = None
+        parent = os.environ.get('AUV_DOCKING_PARENT_PID', '')
+        self.parent = int(parent) if parent.isdigit() else None
+
+    def install(self):
+        """Take SIGINT and SIGTERM (an inherited 'ignore' included); die with the parent."""
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self._on_signal)
+        if PENDING:  # taken while the console script imported (nodes/__init__)
+            self.request(signal.Signals(PENDING[0]).name)
+        if self.parent is not None:
+            set_parent_death_signal(signal.SIGTERM)
+            self.stopped()  # the parent may have died before the prctl: then stop now
+
+    def _on_signal(self, signum, frame):
+        self.request(signal.Signals(signum).name)
+
+    def request(self, reason: str):
+        """Record the first reason and arm the exit watchdog."""
+        if self.reason is None:
+            self.reason = reason
+            t = threading.Timer(EXIT_GRACE_S, os._exit, (1,))
+            t.daemon = True
+            t.start()
+
+    def stopped(self) -> bool:
+        """Tell whether the node must stop (also when the harness parent is gone)."""
+        if self.reason is None and self.parent is not None and os.getppid() != self.parent:
+            self.request('parent gone')
+        return self.reason is not None
+
+
+def spin(executor, context, stop: StopRequest):
+    """
+    Spin until a stop request or shutdown, returning between callbacks.
+
+    spin_once with a timeout in a loop, for both executors: the EventsExecutor's own
+    spin() does not return on shutdown in this rclpy build and keeps a core busy, and the
+    loop is where a signal's request is seen (within 0.1 s).
+    """
+    while context.ok() and not stop.stopped():
         executor.spin_once(timeout_sec=0.1)
 
 
 def run_node(node_cls, args=None):
     """Create node_cls, spin it until Ctrl-C/SIGTERM, shut down cleanly; return exit code."""
+    stop = StopRequest()
+    stop.install()
     try:
         set_scheduling()
-    except ValueError as e:
+        argv = sys.argv[1:] if args is None else list(args)
+        files = params_files_of(argv)
+        for f in files:
+            check_file_size(f)
+    except (ParameterError, ValueError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
+    if stop.stopped():
+        return 0
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     except _rclpy.RCLError as e:  # a params file rcl cannot parse fails here
         print(f'error: bad --ros-args or params file: {_first_line(e)}', file=sys.stderr)
         return 2
     node = executor = None
     try:
         node = node_cls()
+        check_node_blocks(files, node.get_fully_qualified_name())
         executor = make_executor()
         executor.add_node(node)
-        spin(executor, node.context)
+        spin(executor, node.context, stop)
     except (ParameterError, ValueError) as e:
         print(f'error: {e}', file=sys.stderr)
+        return 2
+    except (ParameterException, NameValidationException) as e:  # e.g. use_sim_time:=maybe
+        print(f'error: bad parameter or name: {_first_line(e)}', file=sys.stderr)
         return 2
     except _rclpy.RCLInvalidROSArgsError as e:
         print(f'error: bad --ros-args or params file: {_first_line(e)}', file=sys.stderr)
@@ -96,7 +198,7 @@ def run_node(node_cls, args=None):
             node.destroy_node()
         try:
             rclpy.try_shutdown()
-        except _rclpy.RCLError:  # rclpy's SIGINT handler shut the context down meanwhile
+        except _rclpy.RCLError:  # pragma: no cover
             pass
     return 0
 

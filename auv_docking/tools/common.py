@@ -9,6 +9,7 @@ import threading
 
 from ..config import load_scenario
 from ..core.params import ParameterError
+from ..interrupt import Interrupted, raise_on_signals, restore
 
 
 def add_scenario_args(p: argparse.ArgumentParser):
@@ -32,13 +33,24 @@ def fail(msg: str, code: int = 2):
 
 
 def run_cli(main_fn):
-    """Call main_fn(), turning expected errors into one-line messages."""
+    """
+    Call main_fn(), turning expected errors into one-line messages.
+
+    SIGINT and SIGTERM raise Interrupted from the start (whatever the parent left them
+    as): one line `error: interrupted`, exit 130 or 143.
+    """
+    old = {}
     try:
+        old = raise_on_signals()
         return main_fn()
     except (ParameterError, FileNotFoundError, ValueError) as e:
         fail(str(e))
+    except Interrupted as e:
+        fail('interrupted', e.exit_code)
     except KeyboardInterrupt:
         fail('interrupted', 130)
+    finally:
+        restore(old)
 
 
 def _clean(o):

@@ -8,15 +8,14 @@ gains change: "what would these gains have commanded". Exit code 0; with --expec
 identical, 1 when the commands differ from the recorded ones.
 """
 
-import argparse
-
 from .bagargs import add_bag_scenario_args, bag_scenario
 from .common import print_json, run_cli
+from .options import Parser
 
 
 def build_parser():
     """Return the argument parser of docking_evaluate."""
-    p = argparse.ArgumentParser(prog='docking_evaluate', description=__doc__)
+    p = Parser(prog='docking_evaluate', description=__doc__)
     p.add_argument('bag', help='rosbag2 bag folder, or a .mcap/.db3 file')
     add_bag_scenario_args(p)
     p.add_argument('--order', choices=('stamp', 'receive'), default='stamp',

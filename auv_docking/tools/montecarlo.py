@@ -10,11 +10,15 @@ run's record to a .npz; --summarize FILE summarises and plots one again.
 """
 
 import argparse
+import math
 import os
 import sys
 import time
 
 from .common import add_scenario_args, fail, print_json, run_cli, scenario_from_args
+from .options import number, Parser
+
+RING_MAX = 1e6  # [m] farther starts are no docking approach
 
 
 def parse_ring(text: str):
@@ -23,8 +27,9 @@ def parse_ring(text: str):
         a, b = (float(x) for x in text.split(','))
     except ValueError:
         raise argparse.ArgumentTypeError(f'{text!r}: expected RMIN,RMAX in metres') from None
-    if not 0.0 <= a <= b:
-        raise argparse.ArgumentTypeError(f'{text!r}: expected 0 <= RMIN <= RMAX')
+    if not (math.isfinite(a) and math.isfinite(b) and 0.0 <= a <= b <= RING_MAX):
+        raise argparse.ArgumentTypeError(f'{text!r}: expected finite 0 <= RMIN <= RMAX '
+                                         f'<= {RING_MAX:g} [m]')
     return a, b
 
 
@@ -38,15 +43,18 @@ def parse_local(text: str) -> int:
 
 def build_parser():
     """Return the argument parser of docking_montecarlo."""
-    p = argparse.ArgumentParser(prog='docking_montecarlo', description=__doc__)
+    p = Parser(prog='docking_montecarlo', description=__doc__)
     add_scenario_args(p)
-    p.add_argument('--runs', type=int, default=100, help='number of starts (default 100)')
-    p.add_argument('--seed', type=int, default=0, help='campaign seed (default 0)')
+    p.add_argument('--runs', type=number(1, 10_000_000, integer=True), default=100,
+                   help='number of starts (default 100)')
+    p.add_argument('--seed', type=number(0, 2 ** 32 - 1, integer=True), default=0,
+                   help='campaign seed (default 0)')
     p.add_argument('--ring', type=parse_ring, default=(60.0, 150.0), metavar='RMIN,RMAX',
                    help='start ring around the dock [m] (default 60,150)')
     p.add_argument('--json', action='store_true', help='print one JSON summary on stdout')
     p.add_argument('--plot', metavar='DIR', help='write starts and trajectories as PNG')
-    p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
+    p.add_argument('--workers', type=number(1, 1024, integer=True),
+                   default=os.cpu_count() or 1,
                    help='parallel threads in this process (default: all cores)')
     where = p.add_mutually_exclusive_group()
     where.add_argument('--scheduler', metavar='ADDRESS',
@@ -55,9 +63,9 @@ def build_parser():
                        help='run on a Dask LocalCluster of N worker processes')
     where.add_argument('--summarize', metavar='FILE',
                        help='summarise (and --plot) a records file of --out; no runs')
-    p.add_argument('--chunk', type=int, default=0,
+    p.add_argument('--chunk', type=number(0, 10_000_000, integer=True), default=0,
                    help='runs per task (default: ~3 s of work, >= 4 tasks per worker)')
-    p.add_argument('--timeout', type=float, default=10.0,
+    p.add_argument('--timeout', type=number(0.0, 1e6, lo_open=True, unit='s'), default=10.0,
                    help='seconds to wait for the scheduler (default 10)')
     p.add_argument('--out', metavar='FILE.npz', help="write every run's record (numpy .npz)")
     return p

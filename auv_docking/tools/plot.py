@@ -7,15 +7,14 @@ recovered from the two fixes and the station geometry of the scenario. Prints th
 figure paths, one per line.
 """
 
-import argparse
-
 from .bagargs import add_bag_scenario_args, bag_scenario
 from .common import run_cli
+from .options import Parser
 
 
 def build_parser():
     """Return the argument parser of docking_plot."""
-    p = argparse.ArgumentParser(prog='docking_plot', description=__doc__)
+    p = Parser(prog='docking_plot', description=__doc__)
     p.add_argument('bag', help='rosbag2 bag folder, or a .mcap/.db3 file')
     p.add_argument('--out', required=True, metavar='DIR', help='folder for the PNG files')
     add_bag_scenario_args(p)

@@ -8,7 +8,6 @@ stops it: messages already received are taken from the queues, then the bag is c
 with every one of them in it, and the exit code is 0.
 """
 
-import argparse
 from datetime import datetime
 from pathlib import Path
 import sys
@@ -16,23 +15,24 @@ import threading
 import time
 
 from .common import restore_signals, run_cli, stop_on_signals
+from .options import add_domain_id, number, Parser
 
 
 def build_parser():
     """Return the argument parser of docking_record."""
-    p = argparse.ArgumentParser(prog='docking_record', description=__doc__)
+    p = Parser(prog='docking_record', description=__doc__)
     p.add_argument('topics', nargs='*', help='topics to record (default: every topic found)')
     p.add_argument('-o', '--output', metavar='DIR',
                    help='new bag folder (default: rosbag2_YYYY_MM_DD-HH_MM_SS)')
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',
                    help='bag storage (default mcap)')
-    p.add_argument('--poll', type=float, default=0.5, metavar='S',
-                   help='topic discovery interval [s] (default 0.5)')
-    p.add_argument('--wait', type=float, default=10.0, metavar='S',
+    p.add_argument('--poll', type=number(0.01, 3600.0, unit='s'), default=0.5, metavar='S',
+                   help='topic discovery interval [s] in [0.01, 3600] (default 0.5)')
+    p.add_argument('--wait', type=number(0.0, 1e6, unit='s'), default=10.0, metavar='S',
                    help='warn when a named topic has not appeared after S [s] (default 10)')
     p.add_argument('--use-sim-time', action='store_true',
                    help='stamp messages with /clock instead of the wall clock')
-    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: environment)')
+    add_domain_id(p)
     return p
 
 

@@ -7,21 +7,23 @@ the bag time (the bag's own /clock is then not replayed), so nodes with use_sim_
 follow the bag: enough to drive docking_controller from a recorded sea trial.
 """
 
-import argparse
 import sys
 import threading
 import time
 
 from .common import restore_signals, run_cli, stop_on_signals
+from .options import add_domain_id, number, Parser
 
 
 def build_parser():
     """Return the argument parser of docking_replay."""
-    p = argparse.ArgumentParser(prog='docking_replay', description=__doc__)
+    p = Parser(prog='docking_replay', description=__doc__)
     p.add_argument('bag', help='rosbag2 bag folder, or a .mcap/.db3 file')
-    p.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1.0)')
+    p.add_argument('--rate', type=number(0.0, 1e6, lo_open=True), default=1.0,
+                   help='speed factor (default 1.0)')
     p.add_argument('--loop', action='store_true', help='start again at the end')
-    p.add_argument('--clock', type=float, nargs='?', const=100.0, default=0.0, metavar='HZ',
+    p.add_argument('--clock', type=number(0.0, 1e4, unit='Hz'), nargs='?', const=100.0,
+                   default=0.0, metavar='HZ',
                    help='publish /clock from the bag time at HZ of bag time (default 100)')
     p.add_argument('--topics', nargs='+', metavar='TOPIC', help='replay only these topics')
     p.add_argument('--exclude', nargs='+', default=[], metavar='TOPIC',
@@ -30,17 +32,19 @@ def build_parser():
                    help='publish topic FROM as TO')
     p.add_argument('--header-stamps', action='store_true',
                    help='schedule on header stamps instead of the recorded receive times')
-    p.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+    p.add_argument('--wait-for-subscribers', type=number(0, 10_000, integer=True),
+                   default=0, metavar='N',
                    help='start once every replayed topic has N subscriptions')
-    p.add_argument('--wait-timeout', type=float, default=30.0, metavar='S',
+    p.add_argument('--wait-timeout', type=number(0.0, 1e6, unit='s'), default=30.0, metavar='S',
                    help='give up waiting for subscribers after S [s] (default 30)')
     p.add_argument('--handshake', metavar='TRIGGER:=RESPONSE',
                    help='lockstep: after each TRIGGER message wait for a RESPONSE with the same '
                         'header stamp, e.g. sim/usbl_ready:=cmd/wrench (RESPONSE must be in '
                         'the bag, for its type)')
-    p.add_argument('--handshake-timeout', type=float, default=1.0, metavar='S',
+    p.add_argument('--handshake-timeout', type=number(0.0, 3600.0, lo_open=True, unit='s'),
+                   default=1.0, metavar='S',
                    help='stop the handshake when a response takes longer than S [s] (1.0)')
-    p.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: environment)')
+    add_domain_id(p)
     return p
 
 

@@ -1,15 +1,14 @@
 """docking_sim: the offline closed loop of the paper, with summary, plots and gain check."""
 
-import argparse
-
 from .common import add_scenario_args, print_json, run_cli, scenario_from_args
+from .options import Parser
 from ..core.conditions import check_gains
 from ..core.simulate import simulate
 
 
 def build_parser():
     """Return the argument parser of docking_sim."""
-    p = argparse.ArgumentParser(prog='docking_sim', description=__doc__)
+    p = Parser(prog='docking_sim', description=__doc__)
     add_scenario_args(p)
     p.add_argument('--json', action='store_true', help='print one JSON summary on stdout')
     p.add_argument('--plot', metavar='DIR', help='write the paper figures as PNG into DIR')

@@ -1,0 +1,82 @@
+"""
+The parameter files a node is given: found in its arguments, checked before and after rcl.
+
+rcl's YAML parser takes about 40 s for a 1 MB file (and ignores SIGINT meanwhile), so
+`run_node` refuses a larger file before rclpy.init (config.check_file_size). Once the
+node exists, every file must hold a block for it (`/**`, its name, or a wildcard that
+matches it) with parameters in it: a file with only another node's block (for example
+usbl_driver_example.yaml given to docking_controller), or an empty one, would
+otherwise run the built-in scenario without a word.
+"""
+
+from pathlib import Path
+import re
+
+import yaml
+
+from ..core.params import ParameterError
+
+
+def params_files_of(argv) -> list:
+    """Return the --params-file paths of a command line (inside --ros-args sections)."""
+    files = []
+    in_ros = False
+    it = iter(argv)
+    for a in it:
+        if a == '--ros-args':
+            in_ros = True
+        elif a == '--':
+            in_ros = False
+        elif in_ros and a == '--params-file':
+            nxt = next(it, None)
+            if nxt is not None:
+                files.append(nxt)
+        elif in_ros and a.startswith('--params-file='):
+            files.append(a.partition('=')[2])
+    return files
+
+
+def _pattern(key: str):
+    """Return the regex of a parameter-file node key ('/**', 'name', '/ns/*', ...)."""
+    k = key if key.startswith('/') else '/' + key
+    out = ''
+    i = 0
+    while i < len(k):
+        if k.startswith('/**', i):
+            out += '(/[^/]+)*'
+            i += 3
+        elif k[i] == '*':
+            out += '[^/]*'
+            i += 1
+        else:
+            out += re.escape(k[i])
+            i += 1
+    return re.compile(out)
+
+
+def blocks_for(data, fqn: str) -> list:
+    """Return the keys of the blocks of a parameter-file mapping that apply to node fqn."""
+    if not isinstance(data, dict):
+        return []
+    keys = []
+    for key, block in data.items():
+        if isinstance(key, str) and _pattern(key).fullmatch(fqn) and isinstance(block, dict):
+            params = block.get('ros__parameters')
+            if isinstance(params, dict) and params:
+                keys.append(key)
+    return keys
+
+
+def check_node_blocks(files, fqn: str):
+    """Raise ParameterError naming a file that holds no parameters for node fqn."""
+    for f in files:
+        try:
+            data = yaml.safe_load(Path(f).read_text())
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:  # rcl read it already
+            raise ParameterError(f'{f}: cannot read it: {e}') from None
+        if not blocks_for(data, fqn):
+            others = [str(k) for k in data] if isinstance(data, dict) else []
+            raise ParameterError(
+                f'{f}: no parameters for node {fqn} in it (no "/**" or {fqn.lstrip("/")} '
+                f'ros__parameters block' + (f'; only {", ".join(others)}' if others else '')
+                + ')')

@@ -1,0 +1,62 @@
+"""
+Option values checked when parsed: a bad one is one line on stderr and exit 2.
+
+`Parser` is argparse's parser with a one-line `error()` (`error: PROG: MESSAGE`, no usage
+block). `number()` returns an argparse `type` that refuses NaN, inf and values outside a
+range, naming the option through argparse ("argument --poll: ...").
+"""
+
+import argparse
+import math
+import sys
+
+INF = math.inf
+DOMAIN_ID_MAX = 232  # Fast DDS on Linux: the ports of a larger ROS_DOMAIN_ID overflow
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr and exit code 2."""
+
+    def error(self, message):
+        """Print `error: PROG: MESSAGE` and exit 2."""
+        print(f'error: {self.prog}: {message.splitlines()[0] if message else "bad usage"}',
+              file=sys.stderr)
+        raise SystemExit(2)
+
+
+def number(lo: float = -INF, hi: float = INF, lo_open: bool = False, integer: bool = False,
+           unit: str = ''):
+    """Return an argparse type: a finite float (or int) in [lo, hi] ((lo, hi] if lo_open)."""
+    u = f' {unit}' if unit else ''
+    lb = '(' if lo_open else '['
+
+    def parse(text: str):
+        try:
+            x = int(text) if integer else float(text)
+        except ValueError:
+            kind = 'an integer' if integer else 'a number'
+            raise argparse.ArgumentTypeError(f'{text!r}: expected {kind}') from None
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f'{text!r}: expected a finite number')
+        if x < lo or (lo_open and x == lo) or x > hi:
+            raise argparse.ArgumentTypeError(f'{text}: expected a value in {lb}{lo:g}, '
+                                             f'{hi:g}]{u}')
+        return x
+    parse.__name__ = 'integer' if integer else 'number'  # argparse's fallback wording
+    return parse
+
+
+def domain_id(text: str, where: str = '') -> int:
+    """Return a ROS_DOMAIN_ID in [0, 232] (an argparse type; `where` names an env var)."""
+    try:
+        return number(0, DOMAIN_ID_MAX, integer=True)(text)
+    except argparse.ArgumentTypeError as e:
+        if where:
+            raise ValueError(f'{where}={text}: {str(e).partition(": ")[2]}') from None
+        raise
+
+
+def add_domain_id(p: argparse.ArgumentParser, help_text: str = 'ROS_DOMAIN_ID '
+                                                               '(default: environment)'):
+    """Add --domain-id, checked at parse time."""
+    p.add_argument('--domain-id', type=domain_id, metavar='ID', help=help_text)

@@ -1,0 +1,170 @@
+"""
+Processes and signals at the edges: orphans, interrupts, timeouts, temporary folders.
+
+Each test runs the console scripts as a user would, in a temporary TMPDIR of its own, so
+that the folders left behind can be counted. Broken on purpose once: without the
+parent watch in ros/run (AUV_DOCKING_PARENT_PID, PR_SET_PDEATHSIG) the SIGKILL test
+fails with the three nodes alive; without start_new_session in the harness the group
+SIGINT gives 'a node process failed' and exit 1; with rclpy's signal handlers (ALL)
+instead of ours, the ignored-SIGINT node still exits but the FATAL check fails in about
+half the runs; without the monitor's steady timeout timer the in-process --timeout test
+runs to the end with exit 0.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from ros_util import next_domain_id, wait_until
+
+pytestmark = pytest.mark.ros
+BIN = Path(sys.executable).parent
+
+
+def _env(tmp_path, **extra):
+    env = dict(os.environ, TMPDIR=str(tmp_path / 'tmp'), ROS_DOMAIN_ID=str(next_domain_id()),
+               ROS_LOG_DIR=str(tmp_path / 'roslog'), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.update(extra)
+    (tmp_path / 'tmp').mkdir(exist_ok=True)
+    return env
+
+
+def _tool(name):
+    exe = BIN / name
+    if not exe.is_file():
+        pytest.skip(f'{name} is not installed next to {sys.executable}')
+    return [str(exe)]
+
+
+def _children(pid: int) -> list:
+    """Return the pids whose parent is pid (from /proc)."""
+    out = []
+    for d in Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1]) == pid:
+                    out.append(int(d.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != 'Z'
+
+
+def _start(tmp_path, args, **env):
+    return subprocess.Popen(_tool('docking_scenario') + args, env=_env(tmp_path, **env),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, cwd=tmp_path)
+
+
+def _wait_for_commands(domain: int, p):
+    """Wait until the graph of domain publishes commands (the run is under way)."""
+    from auv_docking.ros import qos
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+    from ros_util import collector, ros_graph
+    with ros_graph(domain) as (ctx, add):
+        probe = add(Node('probe', context=ctx))
+        seen = collector(probe, WrenchStamped, 'cmd/wrench', qos.COMMAND)
+        wait_until(lambda: len(seen) >= 10 or p.poll() is not None, 90.0, 'commands')
+    assert p.poll() is None
+
+
+def test_no_node_outlives_a_sigkill_of_the_harness(tmp_path):
+    """Check SIGKILL of docking_scenario --processes: its nodes are gone within 2 s."""
+    p = _start(tmp_path, ['--processes'])
+    try:
+        wait_until(lambda: len(_children(p.pid)) >= 3, 60.0, 'three node processes')
+        kids = _children(p.pid)
+        p.kill()
+        p.wait()
+        t0 = time.monotonic()
+        wait_until(lambda: not any(_alive(k) for k in kids), 2.0, 'the nodes to die')
+        assert time.monotonic() - t0 <= 2.0
+    finally:
+        for k in _children(p.pid):
+            os.kill(k, signal.SIGKILL)
+    # the next run removes the killed harness's folder
+    r = subprocess.run(_tool('docking_scenario') + ['--set', 'sim.t_max=1.0'],
+                       env=_env(tmp_path), capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert list((tmp_path / 'tmp').iterdir()) == []
+
+
+@pytest.mark.parametrize('sig, code', [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize('when', ['start-up', 'running'])
+def test_a_signal_to_the_group_is_one_line_and_a_readable_bag(tmp_path, sig, code, when):
+    """Check SIGINT/SIGTERM to the whole group: one line, 130/143, bag readable, no FATAL."""
+    logs = tmp_path / 'logs'
+    bag = tmp_path / 'bag'
+    domain = next_domain_id()
+    p = _start(tmp_path, ['--processes', '--bag', str(bag)], AUV_DOCKING_NODE_LOGS=str(logs),
+               ROS_DOMAIN_ID=str(domain))
+    if when == 'start-up':
+        wait_until(lambda: len(_children(p.pid)) >= 1, 60.0, 'the first node process')
+    else:
+        _wait_for_commands(domain, p)
+    os.killpg(p.pid, sig)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == code, err
+    assert err == 'error: interrupted\n', err
+    assert list((tmp_path / 'tmp').iterdir()) == []
+    for log in logs.glob('*.log'):
+        text = log.read_text()
+        assert 'FATAL' not in text and 'Traceback' not in text, (log.name, text)
+    if bag.exists():  # closed: it opens, and a run stopped mid-way has its messages
+        from rosbags.rosbag2 import Reader
+        with Reader(bag) as r:
+            n = sum(1 for _ in r.messages())
+        assert when == 'start-up' or n > 0
+
+
+@pytest.mark.parametrize('mode', [[], ['--processes']])
+def test_timeout_is_honoured_in_both_modes(tmp_path, mode):
+    """Check --timeout 3 ends the run with one line and exit 1, in-process and processes."""
+    t0 = time.monotonic()
+    r = subprocess.run(_tool('docking_scenario') + mode + ['--timeout', '3'],
+                       env=_env(tmp_path), capture_output=True, text=True, timeout=120)
+    wall = time.monotonic() - t0
+    assert r.returncode == 1, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith('error: timed out after'), r.stderr
+    assert wall < 3.0 + 30.0  # start-up of the interpreter and imports on a loaded machine
+    assert list((tmp_path / 'tmp').iterdir()) == []
+
+
+def test_a_node_started_with_sigint_ignored_still_stops_on_sigint(tmp_path):
+    """Check a node whose parent left SIGINT ignored (cmd &, nohup) exits on SIGINT."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    env = _env(tmp_path)
+    p = subprocess.Popen(_tool('docking_controller'), env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']))
+    probe = Node('probe', context=ctx)
+    try:
+        wait_until(lambda: probe.count_publishers('docking/state') >= 1 or
+                   p.poll() is not None, 60.0, 'the controller up')
+        assert p.poll() is None, p.stdout.read()
+        p.send_signal(signal.SIGINT)
+        out, _ = p.communicate(timeout=10)
+        assert p.returncode == 0, out
+        assert 'Traceback' not in out and 'FATAL' not in out, out
+    finally:
+        if p.poll() is None:
+            p.kill()
+        probe.destroy_node()
+        ctx.try_shutdown()
