@@ -76,8 +76,8 @@ def test_tcp_connect_failures_are_counted_with_their_text():
 
 def _driver(ctx, **params):
     params.setdefault('diagnostics_period_s', 0.1)
-    return UsblDriver(context=ctx, parameter_overrides=[Parameter(k, value=v)
-                                                         for k, v in params.items()])
+    over = [Parameter(k, value=v) for k, v in params.items()]
+    return UsblDriver(context=ctx, parameter_overrides=over)
 
 
 def test_a_second_udp_driver_on_the_port_fails_at_start():
@@ -98,7 +98,7 @@ def test_a_second_udp_driver_on_the_port_fails_at_start():
 @pytest.mark.parametrize('params, words', [
     ({'transport': 'udp', 'host': 'no.such.host.invalid'}, "host 'no.such.host.invalid'"),
     ({'transport': 'udp', 'host': '999.1.1.1'}, "host '999.1.1.1'"),
-    ({'transport': 'serial', 'serial_port': 'carrier://pigeon'}, "no pyserial URL handler"),
+    ({'transport': 'serial', 'serial_port': 'carrier://pigeon'}, 'no pyserial URL handler'),
 ])
 def test_an_unusable_host_or_url_fails_at_start(params, words):
     """Check a host that cannot resolve or a serial URL of no scheme fails at start."""
