@@ -147,8 +147,8 @@ def test_the_node_refuses_what_it_would_silently_ignore(tmp_path, case):
         f.write_text('/**:\n  ros__parameters:\n    stage1:\n      V_d: 1.0\n' + '#' * 2_000_000)
         want = 'larger than the 1000000 bytes'
     elif case == 'frame':
-        args = ['-p', 'frame_id:=" "']
-        want = 'frame_id must not be empty'
+        args = ['-p', 'safety.frame_id:=" "']
+        want = 'safety.frame_id must not be empty'
     elif case == 'safety frame':
         f.write_text('/**:\n  ros__parameters:\n    safety:\n      frame_id: ""\n')
         want = 'safety.frame_id must not be empty'

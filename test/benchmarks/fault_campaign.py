@@ -187,7 +187,7 @@ def configs(c: Campaign):
                                      'only usbl_driver'),
         '2 MB params file': (['--params-file', str(d / 'big__2_MB_.yaml')], 'larger than'),
         '-p use_sim_time:=maybe': (['-p', 'use_sim_time:=maybe'], 'use_sim_time'),
-        "-p frame_id:=''": (['-p', 'frame_id:=" "'], 'frame_id must not be empty'),
+        "-p safety.frame_id:=' '": (['-p', 'safety.frame_id:=" "'], 'must not be empty'),
         '-p safety.max_stamp_ahead:=nan': (['-p', 'safety.max_stamp_ahead:=.nan'],
                                            'max_stamp_ahead'),
     }
@@ -370,7 +370,7 @@ def driver(c: Campaign):
             ('a UDP host 999.1.1.1', ['transport:=udp', 'host:=999.1.1.1'], 'host'),
             ('a TCP host with a space', ['transport:=tcp', 'host:=a b'], 'host'),
             ('a serial URL of no scheme', ['serial_port:=carrier://pigeon'], 'serial_port'),
-            ('an empty frame_id', ['frame_id:=" "'], 'frame_id')):
+            ('an empty safety.frame_id', ['safety.frame_id:=" "'], 'frame_id')):
         def case(args=args, word=word):
             pargs = [x for a in args for x in ('-p', a)]
             r = run([str(BIN / 'usbl_driver'), '--ros-args', *pargs], env=env(), timeout=60)
