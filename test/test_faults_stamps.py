@@ -5,7 +5,8 @@ Broken on purpose once: without the `stamp_ahead` branch in runtime._check the f
 tests fail (the future fix becomes the latest stamp and every good fix after it is
 `stamp_backwards`); without `_forget` the clock-back test fails; without the `maxlen` of
 the velocity history the memory test fails; the lockstep test fails when the node
-records the stamp of a rejected future twist as its latest input.
+records the stamp of a rejected future twist as its latest input; without the
+max_stamp_ahead <= timeouts check the last test fails.
 """
 
 from auv_docking.core import fixes
@@ -138,3 +139,12 @@ def test_lockstep_node_does_not_take_a_future_twist_as_a_step():
         if node is not None:
             node.destroy_node()
         ctx.try_shutdown()
+
+
+def test_the_tolerance_cannot_outlast_the_timeouts():
+    """Check safety.max_stamp_ahead above a timeout is refused (resume within a timeout)."""
+    from auv_docking.core.params import ParameterError
+    with pytest.raises(ParameterError, match='max_stamp_ahead'):
+        PAPER.with_values({'safety.velocity_timeout': 0.5})
+    s = PAPER.with_values({'safety.velocity_timeout': 0.5, 'safety.max_stamp_ahead': 0.5})
+    assert s.safety.max_stamp_ahead == 0.5

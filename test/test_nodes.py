@@ -264,7 +264,8 @@ def test_each_node_declares_only_what_it_reads(tmp_path, name):
     """
     Check a node declares its options and the scenario it reads, and still gets the rest.
 
-    The usbl_driver declared 113 parameters (all 82 of the scenario); it now declares 34.
+    The usbl_driver declared 113 parameters (all 82 of the scenario); it now declares 35
+    (34, and stale_after_s of issue 13).
     A section it does not declare is taken from the file all the same (vehicle.M_u here).
     Broken on purpose once (declare_scenario ignoring reads): every node declared all.
     """
@@ -279,7 +280,7 @@ def test_each_node_declares_only_what_it_reads(tmp_path, name):
         assert declared - SCENARIO_NAMES - ROS_OWN == {f.name for f in fields(opts)}
         assert node.scenario.vehicle.M_u == 3000.0
         if name == 'usbl_driver':
-            assert len(declared - ROS_OWN) == 34
+            assert len(declared - ROS_OWN) == 35
         if name != 'docking_controller':
             assert 'stage1.K1' not in declared
 

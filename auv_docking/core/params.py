@@ -393,6 +393,12 @@ def check_scenario(s: Scenario) -> None:
         _check_approach(s)
     if not s.safety.frame_id.strip():
         raise ParameterError('safety.frame_id must not be empty')
+    sf = s.safety
+    if sf.max_stamp_ahead > min(sf.usbl_timeout, sf.velocity_timeout):
+        raise ParameterError(  # a stamp let in that far ahead must not outlast a timeout
+            f'safety.max_stamp_ahead = {sf.max_stamp_ahead} s must not exceed '
+            f'safety.usbl_timeout ({sf.usbl_timeout}) or velocity_timeout '
+            f'({sf.velocity_timeout})')
     if s.sim.control_rate_hz * s.sim.dt > 1.0 + 1e-9:
         raise ParameterError(
             f'sim.control_rate_hz = {s.sim.control_rate_hz} is faster than 1/sim.dt')
