@@ -37,6 +37,7 @@ setup(
             'docking_replay = auv_docking.tools.replay:main',
             'docking_evaluate = auv_docking.tools.evaluate:main',
             'docking_plot = auv_docking.tools.plot:main',
+            'docking_bag_repair = auv_docking.tools.bag_repair:main',
         ],
     },
 )

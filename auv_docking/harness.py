@@ -36,7 +36,7 @@ import rclpy.task
 import yaml
 
 from .bags.reader import SCENARIO_KEY
-from .bags.recorder import BagRecorder
+from .bags.recorder import BagRecorder, deep
 from .config import scenario_tree, scenario_yaml
 from .interrupt import Interrupted, SIGNALS
 from .ros import qos
@@ -102,9 +102,11 @@ class _Monitor(Node):
         self.graph = None
         self.finished = rclpy.task.Future()
         if bag is not None:
-            self.recorder = BagRecorder(self, bag, storage, clock_ns=self.sim_ns)
+            self.recorder = BagRecorder(self, bag, storage, clock_ns=self.sim_ns,
+                                        sequence_gaps=False)
             for topic, (type_name, q) in GRAPH_TOPICS.items():
-                self.recorder.add_topic(topic, type_name, q)
+                # a deep reader queue: a harness that falls behind loses no message
+                self.recorder.add_topic(topic, type_name, deep(q), offered=[q])
             self.recorder.on_write = self._on_recorded
         self.create_subscription(DiagnosticStatus, 'docking/state', self.on_state, qos.LATCHED)
         self.start_client = self.create_client(Trigger, 'docking/start')

@@ -26,8 +26,35 @@ TOPICS = {'usbl/left': ('geometry_msgs/msg/PointStamped', qos.SENSOR),
           'docking/state': ('diagnostic_msgs/msg/DiagnosticStatus', qos.LATCHED)}
 
 
-def write_closed_loop_bag(path, s, n_steps: int, storage: str = 'mcap') -> int:
-    """Write n_steps control steps of scenario s (noise-free) to a new bag; return messages."""
+class OurWriter:
+    """The project's BagWriter (what docking_record and the harness write) as rosbags' API."""
+
+    def __init__(self, path, storage='mcap', flush_s=0.5, chunk_bytes=1 << 18):
+        from auv_docking.bags.storage import BagWriter
+        self.w = BagWriter(path, storage, flush_s, chunk_bytes)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.w.close()
+
+    def add_connection(self, topic, msgtype, typestore=None, offered_qos_profiles=()):
+        return self.w.add_connection(topic, msgtype, offered_qos_profiles)
+
+    def write(self, conn, t_ns, raw):
+        self.w.write(conn, t_ns, raw)
+
+
+def write_closed_loop_bag(path, s, n_steps: int, storage: str = 'mcap', writer='rosbags',
+                          keep=None, truth=None) -> int:
+    """
+    Write n_steps control steps of scenario s (noise-free) to a new bag; return messages.
+
+    writer: 'rosbags' (its Writer) or 'ours' (auv_docking.bags.storage.BagWriter).
+    keep(topic, k): False leaves message k of topic out (k = step; a lost fix).
+    truth: a list to which (t [s], x, y, psi) of every step is appended.
+    """
     plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
     period_ns = int(round(1e9 / s.sim.control_rate_hz))
     n_sub = max(1, int(round(period_ns * 1e-9 / s.sim.dt)))
@@ -37,13 +64,17 @@ def write_closed_loop_bag(path, s, n_steps: int, storage: str = 'mcap') -> int:
                   s.initial.v, s.initial.w])
     cs = controller.initial_state(s, started=True)
     n = 0
-    with Writer(path, version=9, storage_plugin=plugin) as w:
+    w = Writer(path, version=9, storage_plugin=plugin) if writer == 'rosbags' else \
+        OurWriter(path, storage)
+    with w:
         conns = {t: w.add_connection(t, ty, typestore=typestore(),
                                      offered_qos_profiles=[bag_qos(q)])
                  for t, (ty, q) in TOPICS.items()}
 
-        def put(topic, msg, t_ns):
+        def put(topic, msg, t_ns, k=0):
             nonlocal n
+            if keep is not None and not keep(topic, k):
+                return
             w.write(conns[topic], t_ns, serialize_message(msg))
             n += 1
         sup = cs.sup
@@ -52,9 +83,11 @@ def write_closed_loop_bag(path, s, n_steps: int, storage: str = 'mcap') -> int:
         for k in range(n_steps):
             t_ns = k * period_ns
             m = measure(list(x), s, None)
-            put('nav/twist', convert.twist_msg(m.u, m.v, m.w, t_ns), t_ns)
-            put('usbl/left', convert.point_msg(m.t_l, t_ns, 'base_link'), t_ns)
-            put('usbl/right', convert.point_msg(m.t_r, t_ns, 'base_link'), t_ns)
+            if truth is not None:
+                truth.append((t_ns * 1e-9, x[0], x[1], x[2]))
+            put('nav/twist', convert.twist_msg(m.u, m.v, m.w, t_ns), t_ns, k)
+            put('usbl/left', convert.point_msg(m.t_l, t_ns, 'base_link'), t_ns, k)
+            put('usbl/right', convert.point_msg(m.t_r, t_ns, 'base_link'), t_ns, k)
             before = cs.sup.stage
             # dt as the node computes it: from the previous step's time, not the period
             t = t_ns * 1e-9
@@ -114,7 +147,7 @@ def _as_dict(type_name, m):
 
 
 def write_foreign_mcap(path, source_bag, topics=('usbl/left', 'usbl/right', 'nav/twist',
-                                                 'cmd/wrench')):
+                                                 'cmd/wrench'), chunk_size=1024 * 1024):
     """Rewrite topics of source_bag with the independent mcap-ros2-support writer."""
     from auv_docking.bags.reader import read_topics
     from mcap_ros2.writer import Writer as McapRos2Writer
@@ -124,7 +157,7 @@ def write_foreign_mcap(path, source_bag, topics=('usbl/left', 'usbl/right', 'nav
         rows += [(t, topic, d.type_name, m) for t, m in zip(d.t_recv, d.messages)]
     rows.sort(key=lambda r: r[0])
     with open(path, 'wb') as f:
-        w = McapRos2Writer(f)
+        w = McapRos2Writer(f, chunk_size=chunk_size)
         schemas = {ty: w.register_msgdef(ty, MSGDEFS[ty]) for ty in {r[2] for r in rows}}
         for t, topic, ty, m in rows:
             w.write_message(topic, schemas[ty], _as_dict(ty, m), log_time=t, publish_time=t)

@@ -1,4 +1,10 @@
-"""Bad bags: a one-line `error: ...`, exit code 2, no traceback, nothing on stdout."""
+"""
+Bad bags: a one-line `error: ...`, exit code 2, no traceback, nothing on stdout.
+
+A half-truncated bag here has lost its only chunk, so nothing is left to read: the
+error says so and what was lost, on the same line. Bags with something left are read
+with a warning (test_bags_damage.py).
+"""
 
 import glob
 from pathlib import Path
@@ -11,7 +17,7 @@ from auv_docking.config import load_scenario
 from auv_docking.tools import evaluate, plot, replay
 from bag_fixtures import write_closed_loop_bag, write_custom_type_mcap, write_foreign_mcap
 import pytest
-from rosbags.rosbag2 import Writer
+from rosbags.rosbag2 import StoragePlugin, Writer
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -24,6 +30,7 @@ def good(tmp_path_factory):
 
 
 def _copy(good, tmp_path) -> Path:
+    tmp_path.mkdir(exist_ok=True)
     dst = tmp_path / 'bag'
     shutil.copytree(good, dst)
     return dst
@@ -69,6 +76,23 @@ def no_metadata(good, tmp_path):
     return bag
 
 
+def no_metadata_no_file(good, tmp_path):
+    bag = no_metadata(good, tmp_path)
+    _mcap_of(bag).rename(bag / 'data.bin')
+    return bag
+
+
+def sqlite_no_messages(good, tmp_path):
+    path = tmp_path / 'bag'
+    with Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        for topic, ty in (('usbl/left', 'geometry_msgs/msg/PointStamped'),
+                          ('usbl/right', 'geometry_msgs/msg/PointStamped'),
+                          ('nav/twist', 'geometry_msgs/msg/TwistStamped'),
+                          ('cmd/wrench', 'geometry_msgs/msg/WrenchStamped')):
+            w.add_connection(topic, ty, typestore=typestore())
+    return path
+
+
 def no_such_bag(good, tmp_path):
     return tmp_path / 'nothing'
 
@@ -98,8 +122,8 @@ def unknown_type(good, tmp_path):
     return write_custom_type_mcap(tmp_path / 'custom.mcap')
 
 
-CASES = [truncated, corrupted, corrupted_with_crc, empty_dir, no_metadata, no_such_bag,
-         no_messages, missing_topics, unknown_type]
+CASES = [truncated, corrupted, corrupted_with_crc, empty_dir, no_metadata_no_file,
+         no_such_bag, no_messages, sqlite_no_messages, missing_topics, unknown_type]
 TOOLS = {'evaluate': (evaluate.main, []), 'plot': (plot.main, ['--out', 'OUT']),
          'replay': (replay.main, ['--topics', 'usbl/left'])}
 
@@ -121,9 +145,12 @@ def test_one_line_error_and_exit_2(good, tmp_path, capsys, case, tool):
 
 
 @pytest.mark.parametrize('case,words', [
-    (truncated, 'cannot open bag'), (corrupted, 'truncated or corrupted'),
-    (corrupted_with_crc, 'corrupted'), (empty_dir, 'not a rosbag2 bag folder'),
+    (truncated, 'no messages on usbl/left (the bag is damaged: recording was not closed'),
+    (corrupted, 'chunk 1 at byte 43 (log time 0.000-19.950 s, topics usbl/left) does not '
+                'match its message index'),
+    (corrupted_with_crc, 'fails its CRC'), (empty_dir, 'not a rosbag2 bag folder'),
     (no_messages, 'no messages on usbl/left'),
+    (sqlite_no_messages, 'no messages on usbl/left'),
     (missing_topics, 'missing topic usbl/left, usbl/right, nav/twist, cmd/wrench'),
     (unknown_type, 'has type my_pkg/msg/Thing'),
 ])
@@ -135,10 +162,51 @@ def test_evaluate_says_what_is_wrong(good, tmp_path, capsys, case, words):
 
 def test_replay_and_plot_name_the_unknown_type(good, tmp_path, capsys):
     bag = unknown_type(good, tmp_path)
-    for main, extra in ((replay.main, []), (plot.main, ['--out', str(tmp_path / 'f')])):
-        with pytest.raises(SystemExit):
-            main([str(bag), *extra])
-        assert "unknown message type 'my_pkg/msg/Thing'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        replay.main([str(bag)])
+    assert "unknown message type 'my_pkg/msg/Thing'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        plot.main([str(bag), '--out', str(tmp_path / 'f')])
+    assert 'usbl/left has type my_pkg/msg/Thing, expected geometry_msgs/msg/PointStamped' \
+        in capsys.readouterr().err
+
+
+def test_crc_mismatch_names_the_chunk_and_its_topics(good, tmp_path, capsys):
+    """A flipped byte in a zstd chunk with a CRC (mcap writer); dropped CRC check: read."""
+    with pytest.raises(SystemExit):
+        evaluate.main([str(corrupted_with_crc(good, tmp_path))])
+    err = capsys.readouterr().err
+    assert 'chunk 1 at byte' in err and 'fails its CRC' in err
+    assert 'topics cmd/wrench, nav/twist, usbl/left, usbl/right' in err
+
+
+def _string_on(path, topic):
+    """Write a bag whose topic is a std_msgs/String, next to the other inputs of the tools."""
+    ts = typestore()
+    with Writer(path, version=9) as w:
+        c = w.add_connection(topic, 'std_msgs/msg/String', typestore=ts)
+        w.write(c, 1, ts.serialize_cdr(ts.types['std_msgs/msg/String'](data='hi'),
+                                       'std_msgs/msg/String'))
+        for t, ty in (('usbl/right', 'geometry_msgs/msg/PointStamped'),
+                      ('nav/twist', 'geometry_msgs/msg/TwistStamped'),
+                      ('cmd/wrench', 'geometry_msgs/msg/WrenchStamped')):
+            if t != topic:
+                w.add_connection(t, ty, typestore=ts)
+    return path
+
+
+@pytest.mark.parametrize('topic', ['usbl/left', 'nav/twist', 'cmd/wrench'])
+@pytest.mark.parametrize('tool', ['evaluate', 'plot'])
+def test_a_wrong_type_is_one_line(tmp_path, capsys, topic, tool):
+    """docking_plot printed a 23-line traceback from bags/history.py for this one."""
+    main, extra = TOOLS[tool]
+    argv = [str(_string_on(tmp_path / 'bag', topic))] + \
+        [str(tmp_path / 'figs') if a == 'OUT' else a for a in extra]
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count('\n') == 1, err
+    assert f'{topic} has type std_msgs/msg/String, expected geometry_msgs/msg/' in err
 
 
 def test_plot_names_the_missing_topics(good, tmp_path, capsys):
@@ -147,10 +215,14 @@ def test_plot_names_the_missing_topics(good, tmp_path, capsys):
     assert 'none of sim/odom, nav/twist' in capsys.readouterr().err
 
 
-def test_a_bag_folder_without_metadata_points_at_its_file(good, tmp_path, capsys):
+def test_a_bag_folder_without_metadata_is_read_from_its_file(good, tmp_path, capsys):
+    """A recorder killed before writing metadata.yaml (ros2 bag writes it at the end)."""
+    assert evaluate.main([str(no_metadata(good, tmp_path)), '--set',
+                          'sim.control_rate_hz=20.0']) == 0
+    assert '"steps": 400' in capsys.readouterr().out
     with pytest.raises(SystemExit):
-        evaluate.main([str(no_metadata(good, tmp_path))])
-    assert 'no metadata.yaml' in capsys.readouterr().err
+        evaluate.main([str(no_metadata_no_file(good, tmp_path / 'other'))])
+    assert 'no metadata.yaml and no .mcap/.db3 file' in capsys.readouterr().err
 
 
 def test_replay_names_a_missing_topic(good, capsys):

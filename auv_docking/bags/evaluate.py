@@ -19,7 +19,7 @@ import numpy as np
 
 from .cdr import DOUBLES, stamped_values
 from .msgtypes import typestore
-from .reader import BagError, check_counts, matches, open_reader, reading
+from .reader import BagError, matches, open_reader, reading
 from ..core.runtime import ControllerRuntime
 from ..core.simulate import STAGE_CODE
 from ..core.supervisor import ACTIVE, start
@@ -97,13 +97,12 @@ def load_inputs(path, order: str = 'stamp', fast: bool = True) -> Inputs:
         raise ValueError(f'order {order!r}: expected stamp or receive')
     reader = open_reader(path)
     rows = {role: ([], [], []) for role in INPUTS}
-    states, n, counts = [], 0, {}
+    states, n = [], 0
     with reading(path, reader):
         roles = _topic_roles(reader)
         conns = [c for c in reader.connections
                  if c.id in roles or matches(c.topic, STATE_TOPIC)]
         for conn, t_log, raw in reader.messages(connections=conns):
-            counts[conn.id] = counts.get(conn.id, 0) + 1
             role = roles.get(conn.id)
             if role is None:
                 m = typestore().deserialize_cdr(raw, conn.msgtype)
@@ -115,7 +114,6 @@ def load_inputs(path, order: str = 'stamp', fast: bool = True) -> Inputs:
             stamps.append(stamp)
             values.append(vals)
             n += 1
-        check_counts(conns, counts)
     series = {}
     for role, (keys, stamps, values) in rows.items():
         if not keys:

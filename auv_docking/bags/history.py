@@ -5,26 +5,38 @@ Columns come from sim/odom (ground truth: x, y, psi, u, v, w), nav/twist (u, v, 
 there is no ground truth), cmd/wrench (tau_*), docking/errors (every named value) and
 docking/state (t_switch, t_dock). Without sim/odom (a sea trial), the pose relative to
 the station is recovered from the two fixes: psi = angle(I_delta) - angle(delta) and
-p = I_t_s - R(psi) t_s.
+p = I_t_s - R(psi) t_s, where the fixes are paired by stamp, never by position in a
+list: at each fix stamp the other side's latest fix is carried to that stamp with the
+recorded body velocities, as the controller does (core.fixes), if it is at most
+`max_age_s` old; without nav/twist only fixes within `tol_s` of each other pair.
+
+The bag is streamed once; the stamped types are decoded from their CDR bytes, and a
+topic with more than `max_points` messages is decimated (every k-th message) before
+decoding, so a bag of any size is plotted in bounded memory.
 """
 
+from array import array
 import math
+import struct
 
 import numpy as np
 
-from .reader import BagError, matches, read_topics
+from .msgtypes import typestore
+from .reader import BagError, matches, open_reader, reading
+from ..core.fixes import propagate
+from ..ros import cdr
 
 TOPICS = {'odom': 'sim/odom', 'twist': 'nav/twist', 'cmd': 'cmd/wrench',
           'errors': 'docking/errors', 'state': 'docking/state',
           'left': 'usbl/left', 'right': 'usbl/right'}
-
-
-def _find(data: dict, name: str):
-    """Return the TopicData whose topic is name, with or without namespace, or None."""
-    for topic, d in data.items():
-        if matches(topic, name):
-            return d
-    return None
+TYPES = {'odom': 'nav_msgs/msg/Odometry', 'twist': 'geometry_msgs/msg/TwistStamped',
+         'cmd': 'geometry_msgs/msg/WrenchStamped', 'errors': 'sensor_msgs/msg/JointState',
+         'state': 'diagnostic_msgs/msg/DiagnosticStatus',
+         'left': 'geometry_msgs/msg/PointStamped', 'right': 'geometry_msgs/msg/PointStamped'}
+LAYOUT = {'odom': cdr.ODOMETRY, 'twist': cdr.TWIST_STAMPED, 'cmd': cdr.WRENCH_STAMPED,
+          'left': cdr.POINT_STAMPED, 'right': cdr.POINT_STAMPED}
+MAX_POINTS = 20000  # per topic and per drawn series
+DECIMATE = ('odom', 'twist', 'cmd', 'errors')  # fixes are all read: they are paired
 
 
 def _hold(t_src, values, t_base):
@@ -37,11 +49,63 @@ def _hold(t_src, values, t_base):
     return np.where(k >= 0, out, np.nan)
 
 
-def _pose_from_fixes(left, right, station):
-    t_l = np.array([[m.point.x, m.point.y] for m in left.messages])
-    t_r = np.array([[m.point.x, m.point.y] for m in right.messages])
-    n = min(len(t_l), len(t_r))
-    t_l, t_r = t_l[:n], t_r[:n]
+def carry(p, t0: float, t1: float, tv, vel):
+    """
+    Return body position p [m] of a world-fixed point at t0 carried to t1 >= t0 [s].
+
+    The velocities vel[k] = (u, v, w) hold from tv[k] to tv[k+1] (before the first
+    sample: the first), as in core.fixes.FixTracker.carry.
+    """
+    if len(tv) == 0 or t1 <= t0:
+        return p
+    k = int(np.searchsorted(tv, t0, side='right')) - 1
+    t = t0
+    while t < t1:
+        nxt = tv[k + 1] if k + 1 < len(tv) else math.inf
+        end = min(nxt, t1)
+        u, v, w = vel[max(k, 0)]
+        p = propagate(p, end - t, u, v, w)
+        t, k = end, k + 1
+    return p
+
+
+def pair_fixes(t_l, p_l, t_r, p_r, tv=None, vel=None, max_age_s: float = 5.0,
+               tol_s: float = 0.1, max_points: int = MAX_POINTS):
+    """
+    Return (t, left (n, 2), right (n, 2)) at the fix stamps where both sides are known.
+
+    t_*: sorted stamps [s]; p_*: (n, 2) body positions. At each stamp of either side,
+    the latest fix of each side is carried to it with the velocities (tv, vel), if it
+    is at most max_age_s old; without velocities it must be within tol_s. At most
+    max_points stamps are used (evenly spread).
+    """
+    if len(t_l) == 0 or len(t_r) == 0:
+        return np.empty(0), np.empty((0, 2)), np.empty((0, 2))
+    have_vel = tv is not None and len(tv) > 0
+    limit = max_age_s if have_vel else tol_s
+    t_all = np.union1d(t_l, t_r)
+    i = np.searchsorted(t_l, t_all, side='right') - 1
+    j = np.searchsorted(t_r, t_all, side='right') - 1
+    ok = (i >= 0) & (j >= 0)
+    ok[ok] &= (t_all[ok] - t_l[i[ok]] <= limit) & (t_all[ok] - t_r[j[ok]] <= limit)
+    idx = np.flatnonzero(ok)
+    if len(idx) > max_points:
+        idx = idx[np.linspace(0, len(idx) - 1, max_points).astype(int)]
+    t_out = t_all[idx]
+    left, right = np.empty((len(idx), 2)), np.empty((len(idx), 2))
+    for n, k in enumerate(idx):
+        t = t_all[k]
+        a, b = i[k], j[k]
+        if have_vel:
+            left[n] = carry(tuple(p_l[a]), t_l[a], t, tv, vel)
+            right[n] = carry(tuple(p_r[b]), t_r[b], t, tv, vel)
+        else:
+            left[n], right[n] = p_l[a], p_r[b]
+    return t_out, left, right
+
+
+def pose_from_fixes(t_l, t_r, station):
+    """Return (x, y, psi) of the body from paired body-frame fixes t_l, t_r (n, 2) [m]."""
     (lx, ly), (rx, ry) = station
     d_b = t_l - t_r
     psi = math.atan2(ly - ry, lx - rx) - np.arctan2(d_b[:, 1], d_b[:, 0])
@@ -49,65 +113,153 @@ def _pose_from_fixes(left, right, station):
     c, s = np.cos(psi), np.sin(psi)
     x = 0.5 * (lx + rx) - (c * ts[:, 0] - s * ts[:, 1])
     y = 0.5 * (ly + ry) - (s * ts[:, 0] + c * ts[:, 1])
-    return left.stamps()[:n], x, y, np.arctan2(np.sin(psi), np.cos(psi))
+    return x, y, np.arctan2(np.sin(psi), np.cos(psi))
 
 
-def read_history(path, station=((1.0, 0.0), (-1.0, 0.0))):
+def _roles(conns, path):
+    """Return {connection id: role}; BagError on a topic of the wrong type or ambiguous."""
+    roles, found = {}, {}
+    for c in conns:
+        for role, name in TOPICS.items():
+            if not matches(c.topic, name):
+                continue
+            if c.msgtype != TYPES[role]:
+                raise BagError(f'{path}: {c.topic} has type {c.msgtype}, expected '
+                               f'{TYPES[role]}')
+            if found.setdefault(role, c.topic) != c.topic:
+                raise BagError(f'{path}: {name} is ambiguous: {found[role]} and {c.topic}')
+            roles[c.id] = role
+    return roles
+
+
+class _Series:
+    """Stamps [s] and flat values of one topic, appended as read."""
+
+    def __init__(self, width):
+        self.t, self.v, self.width = array('d'), array('d'), width
+
+    def add(self, t_ns, values):
+        self.t.append(t_ns * 1e-9)
+        self.v.extend(values)
+
+    def arrays(self):
+        t = np.frombuffer(self.t, dtype=float) if len(self.t) else np.empty(0)
+        v = np.frombuffer(self.v, dtype=float).reshape(-1, self.width) if len(self.v) \
+            else np.empty((0, self.width))
+        order = np.argsort(t, kind='stable')
+        return t[order], v[order]
+
+
+def _decode(role, raw, msgtype):
+    """Return (stamp [ns], values) of a stamped message: CDR fast path, else the typestore."""
+    try:
+        t_ns, vals = LAYOUT[role].unpack(raw)
+        if role == 'odom':
+            q = vals[3:7]
+            psi = math.atan2(2.0 * (q[3] * q[2] + q[0] * q[1]),
+                             1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]))
+            return t_ns, (vals[0], vals[1], psi, vals[7], vals[8], vals[12])
+        if role in ('left', 'right'):
+            return t_ns, vals[:2]
+        return t_ns, (vals[0], vals[1], vals[5])
+    except ValueError:
+        m = typestore().deserialize_cdr(raw, msgtype)
+        t_ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        if role == 'odom':
+            q, tw = m.pose.pose.orientation, m.twist.twist
+            psi = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+            return t_ns, (m.pose.pose.position.x, m.pose.pose.position.y, psi, tw.linear.x,
+                          tw.linear.y, tw.angular.z)
+        if role in ('left', 'right'):
+            return t_ns, (m.point.x, m.point.y)
+        a, b = (m.twist.linear, m.twist.angular) if role == 'twist' else \
+            (m.wrench.force, m.wrench.torque)
+        return t_ns, (a.x, a.y, b.z)
+
+
+def read_history(path, station=((1.0, 0.0), (-1.0, 0.0)), max_points: int = MAX_POINTS,
+                 max_age_s: float = 5.0, tol_s: float = 0.1):
     """Return (history dict of columns, info dict with t_switch/t_dock/stage/counts)."""
-    data = read_topics(path, names=list(TOPICS.values()))  # other topics may be of any type
-    odom, twist = _find(data, TOPICS['odom']), _find(data, TOPICS['twist'])
-    cmd, errors = _find(data, TOPICS['cmd']), _find(data, TOPICS['errors'])
-    left, right = _find(data, TOPICS['left']), _find(data, TOPICS['right'])
+    bag = open_reader(path)
+    series = {r: _Series(2 if r in ('left', 'right') else 3 if r in ('twist', 'cmd') else 6)
+              for r in LAYOUT}
+    errors_t, errors_v, names, states = array('d'), [], None, []
+    counts = {}
+    with reading(path, bag):
+        roles = _roles(bag.connections, path)
+        conns = [c for c in bag.connections if c.id in roles]
+        if not conns:
+            have = ', '.join(sorted(c.topic for c in bag.connections))
+            raise BagError(f'{path}: none of {", ".join(TOPICS.values())} in the bag '
+                           f'(topics: {have})')
+        stride = {c.id: max(1, -(-c.msgcount // max_points)) if c.msgcount and
+                  roles[c.id] in DECIMATE else 1 for c in conns}
+        seen = {}
+        ts = typestore()
+        for c, t_log, raw in bag.messages(conns):
+            role = roles[c.id]
+            k = seen[c.id] = seen.get(c.id, -1) + 1
+            counts[c.topic] = k + 1
+            if k % stride[c.id]:
+                continue
+            try:
+                if role == 'state':
+                    m = ts.deserialize_cdr(raw, c.msgtype)
+                    states.append(({x.key: x.value for x in m.values}, m.message))
+                elif role == 'errors':
+                    m = ts.deserialize_cdr(raw, c.msgtype)
+                    if names is None:
+                        names = list(m.name)
+                    if list(m.name) == names and len(m.position) == len(names):
+                        errors_t.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
+                        errors_v.append(np.asarray(m.position, dtype=float))
+                else:
+                    series[role].add(*_decode(role, raw, c.msgtype))
+            except (ValueError, IndexError, KeyError, AssertionError, struct.error) as e:
+                raise BagError(f'{path}: a {c.msgtype} message on {c.topic} does not decode: '
+                               f'{str(e).splitlines()[0] if str(e) else type(e).__name__}') \
+                    from None
+    arr = {r: s.arrays() for r, s in series.items()}
     h = {}
-    if odom is not None and odom.messages:
-        t = odom.stamps()
-        h['t'] = t
+    t_o, odom = arr['odom']
+    t_v, twist = arr['twist']
+    if len(t_o):
+        h['t'] = t_o
         for i, name in enumerate(('x', 'y', 'psi', 'u', 'v', 'w')):
-            h[name] = np.array([_odom_row(m)[i] for m in odom.messages])
-    elif left is not None and right is not None and left.messages and right.messages:
-        t, h['x'], h['y'], h['psi'] = _pose_from_fixes(left, right, station)
+            h[name] = odom[:, i]
+    elif len(arr['left'][0]) and len(arr['right'][0]):
+        t, pl, pr = pair_fixes(*arr['left'], *arr['right'], t_v if len(t_v) else None,
+                               twist, max_age_s, tol_s, max_points)
+        if not len(t):
+            raise BagError(f'{path}: no left and right fixes close enough in time to pair '
+                           f'(within {max_age_s if len(t_v) else tol_s:g} s)')
         h['t'] = t
-    elif errors is not None and errors.messages:
-        h['t'] = errors.stamps()
+        h['x'], h['y'], h['psi'] = pose_from_fixes(pl, pr, station)
+    elif len(errors_t):
+        h['t'] = np.asarray(errors_t)
     else:
-        raise BagError(f'{path}: none of sim/odom, usbl/left+right, docking/errors found')
+        raise BagError(f'{path}: none of sim/odom, usbl/left+right, docking/errors found '
+                       'with messages')
     t = h['t']
-    if 'u' not in h and twist is not None and twist.messages:
-        tt = twist.stamps()
-        for name, get in (('u', lambda m: m.twist.linear.x), ('v', lambda m: m.twist.linear.y),
-                          ('w', lambda m: m.twist.angular.z)):
-            h[name] = _hold(tt, [get(m) for m in twist.messages], t)
-    if cmd is not None and cmd.messages:
-        tc = cmd.stamps()
-        for name, get in (('tau_u', lambda m: m.wrench.force.x),
-                          ('tau_v', lambda m: m.wrench.force.y),
-                          ('tau_w', lambda m: m.wrench.torque.z)):
-            h[name] = _hold(tc, [get(m) for m in cmd.messages], t)
-    if errors is not None and errors.messages:
-        te = errors.stamps()
-        names = list(errors.messages[0].name)
-        vals = np.array([list(m.position) for m in errors.messages if list(m.name) == names])
+    if 'u' not in h and len(t_v):
+        for j, name in enumerate(('u', 'v', 'w')):
+            h[name] = _hold(t_v, twist[:, j], t)
+    t_c, cmd = arr['cmd']
+    if len(t_c):
+        for j, name in enumerate(('tau_u', 'tau_v', 'tau_w')):
+            h[name] = _hold(t_c, cmd[:, j], t)
+    if len(errors_t):
+        te, vals = np.asarray(errors_t), np.vstack(errors_v)
+        order = np.argsort(te, kind='stable')
         for j, name in enumerate(names):
-            h[name] = _hold(te[:len(vals)], vals[:, j], t)
-    return h, _state_info(data, {k: len(v.messages) for k, v in data.items()})
+            h[name] = _hold(te[order], vals[order, j], t)
+    return h, _state_info(states, counts)
 
 
-def _odom_row(m):
-    q = m.pose.pose.orientation
-    psi = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-    tw = m.twist.twist
-    return (m.pose.pose.position.x, m.pose.pose.position.y, psi, tw.linear.x, tw.linear.y,
-            tw.angular.z)
-
-
-def _state_info(data, counts):
-    state = _find(data, TOPICS['state'])
+def _state_info(states, counts):
     info = {'t_switch': None, 't_dock': None, 'stage': None, 'counts': counts}
-    if state is None:
-        return info
-    for m in state.messages:
-        kv = {x.key: x.value for x in m.values}
-        info['stage'] = kv.get('stage', m.message)
+    for kv, message in states:
+        info['stage'] = kv.get('stage', message)
         for key in ('t_switch', 't_dock'):
             if kv.get(key):
                 info[key] = float(kv[key])

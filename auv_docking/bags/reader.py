@@ -1,25 +1,51 @@
 """
 Read a rosbag2 bag (mcap or sqlite3) into per-topic arrays; every failure is a BagError.
 
-`read_topics` deserialises with the rosbags typestore, so it needs no rclpy and reads
-bags written by us, by `ros2 bag record` or by any rosbag2 writer.
+The bag is streamed by `storage.Bag` (our reader: topics matched by name and type, a
+killed recording read up to its last complete chunk, CRCs checked); `read_topics`
+deserialises with the rosbags typestore, so it needs no rclpy. What a damaged bag lost
+is reported once per bag as one line `warning: ...` on stderr (`report_damage`).
 """
 
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from pathlib import Path
+import sys
 
 import numpy as np
 
 from .msgtypes import typestore
+from .storage import Bag, BagError
 
+__all__ = ['Bag', 'BagError', 'SCENARIO_KEY', 'TopicData', 'open_reader', 'read_topics']
 
 #: custom_data key of the scenario a bag was recorded with (written by the harness)
 SCENARIO_KEY = 'auv_docking.scenario'
+_PENDING = {}  # (bag path, damage) -> None, in the order found
 
 
-class BagError(Exception):
-    """A bag cannot be read: missing, empty, truncated, corrupted or of unknown types."""
+def report_damage(bag):
+    """Note what a damaged bag lost (once per bag); `warn_pending` prints it."""
+    if bag.damage:
+        _PENDING.setdefault((str(bag.path), bag.damage))
+
+
+def warn_pending(out=None):
+    """Print each damage noted since the last call as one line `warning: <path>: ...`."""
+    for path, damage in list(_PENDING):
+        print(f'warning: {path}: {damage}', file=out or sys.stderr, flush=True)
+    _PENDING.clear()
+
+
+def discard_pending():
+    """Forget the damage noted so far (a tool starts with none)."""
+    _PENDING.clear()
+
+
+def with_damage(msg: str) -> str:
+    """Return an error message with the damage noted so far (cleared): one line for both."""
+    lost = '; '.join(d for _, d in _PENDING)
+    _PENDING.clear()
+    return f'{msg} (the bag is damaged: {lost})' if lost else msg
 
 
 @dataclass
@@ -39,37 +65,9 @@ class TopicData:
         return out
 
 
-def open_reader(path):
-    """Return an opened rosbags Reader, or raise BagError with a one-line reason."""
-    from rosbags.rosbag2 import Reader
-    p = Path(path)
-    if not p.exists():
-        raise BagError(f'{p}: no such bag')
-    if p.is_dir() and not (p / 'metadata.yaml').exists():
-        files = sorted(x.name for x in p.iterdir() if x.suffix in ('.mcap', '.db3'))
-        hint = f' (it holds {files[0]}: pass that file)' if files else ''
-        raise BagError(f'{p}: no metadata.yaml, not a rosbag2 bag folder{hint}')
-    try:
-        reader = Reader(p)
-        reader.open()
-    except Exception as e:  # rosbags raises several types for bad bags
-        raise BagError(f'{p}: cannot open bag (truncated, corrupted or not a bag): {e}'
-                       .splitlines()[0]) from None
-    return reader
-
-
-def check_counts(conns, counts: dict):
-    """
-    Raise BagError if fewer messages were read than the bag's index lists for a topic.
-
-    counts: {connection id: messages read}. A damaged record in the middle of a file
-    can make a reader skip messages without an error; the index tells.
-    """
-    for c in conns:
-        got = counts.get(c.id, 0)
-        if c.msgcount and got != c.msgcount:
-            raise BagError(f'bag is truncated or corrupted: read {got} of {c.msgcount} '
-                           f'messages on {c.topic}')
+def open_reader(path, repair: bool = False) -> Bag:
+    """Return an opened Bag, or raise BagError with a one-line reason."""
+    return Bag(path, repair)
 
 
 def matches(topic: str, name: str) -> bool:
@@ -79,12 +77,8 @@ def matches(topic: str, name: str) -> bool:
 
 def custom_data(path) -> dict:
     """Return the custom_data of the bag's metadata ({} if none, e.g. a bare .mcap)."""
-    reader = open_reader(path)
-    try:
-        return dict(getattr(reader.storage.metadata, 'custom', None) or {}) \
-            if hasattr(reader, 'storage') else {}
-    finally:
-        reader.close()
+    with open_reader(path) as bag:
+        return dict(bag.custom)
 
 
 @contextmanager
@@ -104,6 +98,7 @@ def reading(path, reader):
         raise BagError(f'{path}: bag is truncated or corrupted: {e}'.splitlines()[0]) \
             from None
     finally:
+        report_damage(reader)
         reader.close()
 
 
@@ -126,9 +121,7 @@ def read_topics(path, topics=None, names=None) -> dict:
                            f'the bag (topics: {have})')
         for c in conns:
             out.setdefault(c.topic, TopicData(c.msgtype))
-        counts = {}
         for conn, t, raw in reader.messages(connections=conns):
-            counts[conn.id] = counts.get(conn.id, 0) + 1
             try:
                 msg = ts.deserialize_cdr(raw, conn.msgtype)
             except KeyError:
@@ -137,7 +130,6 @@ def read_topics(path, topics=None, names=None) -> dict:
             d = out[conn.topic]
             d.t_recv.append(t)
             d.messages.append(msg)
-        check_counts(conns, counts)
     if not out or not any(d.messages for d in out.values()):
         chosen = list(topics or ()) + list(names or ())
         raise BagError(f'{path}: bag has no messages'

@@ -1,44 +1,65 @@
 """
 Raw recording to a rosbag2 bag (mcap or sqlite3): no deserialisation on the hot path.
 
-Each topic is recorded with its type and the QoS its publishers offered. Messages are
-written as they arrive; `close()` (also on Ctrl-C/SIGTERM through the caller's
-`finally`) writes metadata.yaml, so every received message is in the bag.
+Each topic is recorded with its type and the QoS its publishers offered, through a
+reader queue of RECORD_DEPTH messages. The bag is written by `storage.BagWriter`:
+chunks (mcap, with CRCs) are written and transactions (sqlite3) committed at least
+every `flush_s` seconds, also when no message arrives (a steady timer), so a SIGKILL
+loses at most that much. `close()` (also on Ctrl-C/SIGTERM through the caller's
+`finally`) writes the final metadata.yaml.
+
+What DDS says it could not deliver is counted per topic in `lost`: message-lost events
+of the subscription (`dds`) and gaps in each publisher's sequence numbers (`gaps`).
 """
 
-from pathlib import Path
+import rclpy.clock
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.qos import HistoryPolicy, QoSProfile
 
-from rosbags.rosbag2 import StoragePlugin, Writer
+from .msgtypes import message_class
+from .qosmap import bag_qos, RECORD_DEPTH, subscription_qos
+from .storage import BagWriter
 
-from .msgtypes import message_class, typestore
-from .qosmap import bag_qos, subscription_qos
+STORAGE = ('mcap', 'sqlite3')
+__all__ = ['bag_qos', 'BagRecorder', 'deep', 'Discovery', 'STORAGE']
 
-STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-__all__ = ['bag_qos', 'BagRecorder', 'Discovery', 'STORAGE']
+
+def deep(q) -> QoSProfile:
+    """Return q with a keep-last queue of RECORD_DEPTH (same reliability and durability)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(RECORD_DEPTH, q.depth),
+                      reliability=q.reliability, durability=q.durability)
 
 
 class BagRecorder:
     """Subscribe raw to topics on a node and write every message to a new bag."""
 
-    def __init__(self, node, path, storage: str = 'mcap', clock_ns=None):
+    def __init__(self, node, path, storage: str = 'mcap', clock_ns=None, flush_s: float = 0.5,
+                 sequence_gaps: bool = True):
         """
         Open a new bag at path (which must not exist).
 
         clock_ns: callable returning the timestamp [ns] to record a message with; the
         node clock by default (wall time, or sim time with use_sim_time).
+        sequence_gaps: take each message's info to count gaps in the publisher's sequence
+        numbers (rclpy's EventsExecutor cannot deliver message info: False there).
         """
         if storage not in STORAGE:
             raise ValueError(f'storage {storage!r}: expected one of {", ".join(STORAGE)}')
         self.node = node
-        self.path = Path(path)
-        self.writer = Writer(self.path, version=9, storage_plugin=STORAGE[storage])
-        self.writer.open()
+        self.path = path
+        self.writer = BagWriter(path, storage, flush_s)
         self.conns = {}
         self.subs = []
         self.counts = {}
+        self.lost = {}  # topic -> {'dds': n, 'gaps': n}
+        self._seq = {}  # (topic, publisher gid) -> last publication sequence number
         self.closed = False
+        self.sequence_gaps = sequence_gaps
         self.clock_ns = clock_ns or (lambda: node.get_clock().now().nanoseconds)
         self.on_write = None  # optional callable(topic) after each written message
+        self.timer = node.create_timer(
+            flush_s / 2, self.writer.flush_if_due,
+            clock=rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME))
 
     def set_custom_data(self, key: str, value: str):
         """Store a key/value string in the bag's metadata (custom_data)."""
@@ -55,19 +76,56 @@ class BagRecorder:
             return
         cls = message_class(type_name)
         profiles = [bag_qos(q) for q in (offered if offered else [qos])]
-        conn = self.writer.add_connection(topic, type_name, typestore=typestore(),
-                                          offered_qos_profiles=profiles)
-        self.conns[topic] = conn
+        cid = self.writer.add_connection(topic, type_name, profiles)
+        self.conns[topic] = cid
         self.counts[topic] = 0
-        clock_ns = self.clock_ns
+        self.lost[topic] = {'dds': 0, 'gaps': 0}
+        clock_ns, write_bag, seq = self.clock_ns, self.writer.write, self._seq
+        lost = self.lost[topic]
 
-        def write(raw: bytes, conn=conn, topic=topic):
-            if not self.closed:
-                self.writer.write(conn, clock_ns(), raw)
-                self.counts[topic] += 1
-                if self.on_write is not None:
-                    self.on_write(topic)
-        self.subs.append(self.node.create_subscription(cls, topic, write, qos, raw=True))
+        subs = []
+
+        def write_info(raw: bytes, info, cid=cid, topic=topic):
+            if self.closed:
+                return
+            write_bag(cid, clock_ns(), raw)
+            self.counts[topic] += 1
+            n = info.get('publication_sequence_number')
+            # no publisher id in the info: sequences are told apart only with one publisher
+            if n and subs and subs[0].get_publisher_count() == 1:
+                last = seq.get(topic)
+                if last is not None and n > last + 1:
+                    lost['gaps'] += n - last - 1
+                seq[topic] = n if last is None else max(last, n)
+            else:
+                seq.pop(topic, None)
+            if self.on_write is not None:
+                self.on_write(topic)
+
+        def write(raw: bytes, cid=cid, topic=topic):
+            if self.closed:
+                return
+            write_bag(cid, clock_ns(), raw)
+            self.counts[topic] += 1
+            if self.on_write is not None:
+                self.on_write(topic)
+
+        def on_lost(status, lost=lost):
+            lost['dds'] += status.total_count_change
+        events = SubscriptionEventCallbacks(message_lost=on_lost)
+        cb = write_info if self.sequence_gaps else write
+        try:
+            sub = self.node.create_subscription(cls, topic, cb, qos, raw=True,
+                                                event_callbacks=events)
+        except Exception:  # noqa: B902 - an rmw without the message-lost event
+            sub = self.node.create_subscription(cls, topic, cb, qos, raw=True)
+        subs.append(sub)
+        self.subs.append(sub)
+
+    def losses(self) -> dict:
+        """Return {topic: lost} for topics where DDS reported loss (max of both counts)."""
+        return {t: max(d['dds'], d['gaps']) for t, d in self.lost.items()
+                if d['dds'] or d['gaps']}
 
     def close(self):
         """Close the bag (idempotent): metadata written, file complete."""
@@ -77,6 +135,10 @@ class BagRecorder:
         try:
             self.writer.close()
         finally:
+            try:
+                self.node.destroy_timer(self.timer)
+            except Exception:  # noqa: B902 - the context may be shut down already
+                pass
             for sub in self.subs:
                 try:
                     self.node.destroy_subscription(sub)

@@ -17,7 +17,7 @@ import time
 from .cdr import stamp_ns
 from .msgtypes import message_class, typestore
 from .qosmap import publisher_qos, rclpy_qos, subscription_qos
-from .reader import BagError, check_counts, matches, open_reader, reading
+from .reader import BagError, matches, open_reader, reading
 
 CLOCK_TOPIC = '/clock'
 
@@ -69,12 +69,8 @@ def _selected(conns, topics, exclude):
 
 def topic_info(path) -> dict:
     """Return {topic: (type, offered Qos list)} of every topic in a bag."""
-    reader = open_reader(path)
-    try:
-        return {_absolute(c.topic): (c.msgtype, c.ext.offered_qos_profiles)
-                for c in reader.connections}
-    finally:
-        reader.close()
+    with open_reader(path) as reader:
+        return {_absolute(c.topic): (c.msgtype, c.qos) for c in reader.connections}
 
 
 def _header_ns(raw, msgtype, t_log):
@@ -95,14 +91,11 @@ def load_plan(path, topics=None, remap=None, exclude=(), use_header_stamps=False
             name = remap.get(_absolute(c.topic), _absolute(c.topic))
             if name in out and out[name][1] != c.msgtype:
                 raise BagError(f'{name}: two types ({out[name][1]}, {c.msgtype})')
-            out.setdefault(name, (len(out), c.msgtype, c.ext.offered_qos_profiles))
+            out.setdefault(name, (len(out), c.msgtype, c.qos))
         index = {c.id: out[remap.get(_absolute(c.topic), _absolute(c.topic))][0] for c in conns}
-        counts = {}
         for conn, t_log, raw in reader.messages(connections=conns):
-            counts[conn.id] = counts.get(conn.id, 0) + 1
             t = _header_ns(raw, conn.msgtype, t_log) if use_header_stamps else t_log
             rows.append((t, len(rows), index[conn.id], bytes(raw)))
-        check_counts(conns, counts)
     if not rows:
         raise BagError(f'{path}: no messages to replay')
     rows.sort()  # by time; ties keep the bag's order

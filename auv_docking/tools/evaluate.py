@@ -41,7 +41,8 @@ def main(argv=None):
     """Entry point of docking_evaluate."""
     def _main():
         from ..bags import evaluate as ev_mod
-        from ..bags.reader import BagError
+        from ..bags.reader import BagError, discard_pending, warn_pending, with_damage
+        discard_pending()
         args = build_parser().parse_args(argv)
         try:
             s, source = bag_scenario(args.bag, args)
@@ -50,7 +51,8 @@ def main(argv=None):
                 inp = ev_mod.load_inputs(args.bag, args.order)
                 write_csv(args.csv, ev_mod.evaluate(inp, s))
         except BagError as e:
-            raise ValueError(str(e)) from None
+            raise ValueError(with_damage(str(e))) from None
+        warn_pending()
         out = {'bag': str(args.bag), 'scenario': source, 'overrides': args.set, **out}
         print_json(out)
         return 1 if args.expect_identical and not out['identical'] else 0

@@ -26,7 +26,8 @@ def main(argv=None):
     """Entry point of docking_plot."""
     def _main():
         from ..bags.history import read_history
-        from ..bags.reader import BagError
+        from ..bags.reader import BagError, discard_pending, warn_pending, with_damage
+        discard_pending()
         from ..plots import write_figures
         args = build_parser().parse_args(argv)
         try:
@@ -34,7 +35,8 @@ def main(argv=None):
             station = (s.station.t_l, s.station.t_r)
             h, info = read_history(args.bag, station)
         except BagError as e:
-            raise ValueError(str(e)) from None
+            raise ValueError(with_damage(str(e))) from None
+        warn_pending()
         paths = write_figures(h, args.out, station, info['t_switch'], noisy=s.noise.enabled,
                               title=args.title)
         if not paths:

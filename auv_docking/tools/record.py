@@ -89,6 +89,10 @@ def record(args) -> int:
             recorder.close()
             n = sum(recorder.counts.values())
             _log(f'recorded {n} messages on {len(recorder.conns)} topics to {args.output}')
+            lost = recorder.losses()
+            if lost:
+                _log('warning: messages DDS could not deliver (message-lost events, sequence '
+                     'gaps): ' + ', '.join(f'{t} {k}' for t, k in sorted(lost.items())))
         if node is not None:
             node.destroy_node()
         ctx.try_shutdown()

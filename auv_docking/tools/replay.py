@@ -117,7 +117,8 @@ def replay(args, plan, info) -> int:
 def main(argv=None):
     """Entry point of docking_replay."""
     def _main():
-        from ..bags.reader import BagError
+        from ..bags.reader import BagError, discard_pending, warn_pending, with_damage
+        discard_pending()
         from ..bags.replay import CLOCK_TOPIC, load_plan, parse_remaps, topic_info
         args = build_parser().parse_args(argv)
         if not args.rate > 0.0:
@@ -128,7 +129,8 @@ def main(argv=None):
                              args.header_stamps)
             info = topic_info(args.bag) if args.handshake else {}
         except BagError as e:
-            raise ValueError(str(e)) from None
+            raise ValueError(with_damage(str(e))) from None
+        warn_pending()
         try:
             return replay(args, plan, info)
         except RuntimeError as e:  # rclpy's RCLError: one line, not a traceback
