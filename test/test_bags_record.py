@@ -120,3 +120,64 @@ def test_existing_output_is_refused(tmp_path, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith('error: ') and err.count('\n') == 1
+
+
+def test_sigkill_loses_at_most_the_last_second(tmp_path):
+    """
+    SIGKILL of docking_record at 1 kHz: what was published up to 1 s before is in the bag.
+
+    Before, this left a 0-byte file; with the periodic flush switched off (flush_s
+    large), the bag would hold nothing and this test fails.
+    """
+    from auv_docking.bags.storage import Bag
+    import time
+    bag = tmp_path / 'bag'
+    with ros_graph() as (ctx, add):
+        node = add(Node('talker', context=ctx))
+        pub = node.create_publisher(PointStamped, 'usbl/left', KEEP_ALL)
+        proc = _start_recorder(bag, ctx.get_domain_id(), 'usbl/left')
+        try:
+            wait_until(lambda: pub.get_subscription_count() >= 1, 30.0,
+                       'the recorder to subscribe')
+            t0, k = time.perf_counter(), 0
+            while time.perf_counter() - t0 < 2.5:
+                if time.perf_counter() >= t0 + k / 1000.0:  # pace the publisher at 1 kHz
+                    pub.publish(_point(k))
+                    k += 1
+            proc.kill()
+            proc.communicate(timeout=20.0)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    with Bag(bag) as b:
+        got = [t for _, t, _ in b.messages()]
+        assert b.damage.startswith('recording was not closed')
+    assert len(got) >= k - 1000, (len(got), k)
+
+
+def test_losses_are_counted_from_sequence_gaps_and_lost_events(tmp_path):
+    """Gaps in a publisher's sequence numbers and DDS message-lost events, per topic."""
+    from auv_docking.bags.recorder import BagRecorder
+    from types import SimpleNamespace
+    with ros_graph() as (ctx, add):
+        node = add(Node('rec', context=ctx))
+        rec = BagRecorder(node, tmp_path / 'bag')
+        rec.add_topic('a', 'geometry_msgs/msg/PointStamped', qos.SENSOR)
+        node.create_publisher(PointStamped, 'a', qos.SENSOR)
+        wait_until(lambda: rec.subs[0].get_publisher_count() == 1, 10.0, 'the publisher')
+        raw = _serialize(_point(1))
+        for n in (1, 2, 5, 6, 9):
+            rec.subs[0].callback(raw, {'publication_sequence_number': n})
+        assert rec.lost['a']['gaps'] == 4 and rec.counts['a'] == 5
+        (lost,) = [h for h in rec.subs[0].event_handlers if h.callback.__name__ == 'on_lost']
+        lost.callback(SimpleNamespace(total_count_change=3))
+        assert rec.lost['a'] == {'dds': 3, 'gaps': 4}
+        lost.callback(SimpleNamespace(total_count_change=5))
+        assert rec.losses() == {'a': 8}
+        rec.close()
+
+
+def _serialize(msg):
+    from rclpy.serialization import serialize_message
+    return serialize_message(msg)

@@ -11,8 +11,11 @@ from its future.
 """
 
 from dataclasses import dataclass, field
+import heapq
 import threading
 import time
+
+import numpy as np
 
 from .cdr import stamp_ns
 from .msgtypes import message_class, typestore
@@ -24,7 +27,12 @@ CLOCK_TOPIC = '/clock'
 
 @dataclass(frozen=True)
 class Plan:
-    """Messages in publishing order: times [ns], output topic index, raw CDR bytes."""
+    """
+    Messages in publishing order: times [ns], output topic index, raw CDR bytes.
+
+    Either held (t_ns, topic_index, raw) or streamed from the bag (source: a callable
+    returning an iterator of (t_ns, topic index, raw) in order; n: how many).
+    """
 
     topics: tuple  # output topic names
     types: tuple  # their 'pkg/msg/Name' types
@@ -32,6 +40,40 @@ class Plan:
     t_ns: tuple = ()
     topic_index: tuple = ()
     raw: tuple = field(default=(), repr=False)
+    source: object = field(default=None, repr=False)
+    n: int = 0
+
+    def rows(self):
+        """Return an iterator of (t_ns, topic index, raw) in publishing order."""
+        if self.source is not None:
+            return self.source()
+        return zip(self.t_ns, self.topic_index, self.raw)
+
+    def __len__(self):
+        """Return the number of messages."""
+        return self.n if self.source is not None else len(self.t_ns)
+
+
+def in_order(items, times):
+    """
+    Yield items (an iterable, read once) sorted by times (their keys, in the same order).
+
+    Streaming: an item is held only until every later-read item has a larger key, so a
+    bag in recorded order (almost sorted) needs almost nothing in memory. Ties keep the
+    bag's order.
+    """
+    times = np.asarray(times, dtype=np.int64)
+    if len(times) == 0:
+        return
+    later_min = np.minimum.accumulate(times[::-1])[::-1]  # min key from i on
+    later_min = np.append(later_min[1:], np.iinfo(np.int64).max).tolist()
+    heap = []
+    for i, item in enumerate(items):
+        heapq.heappush(heap, (int(times[i]), i, item))
+        while heap and heap[0][0] <= later_min[i]:
+            yield heapq.heappop(heap)[2]
+    while heap:
+        yield heapq.heappop(heap)[2]
 
 
 def parse_remaps(items) -> dict:
@@ -79,11 +121,17 @@ def _header_ns(raw, msgtype, t_log):
     return t_log if h is None else h.stamp.sec * 1_000_000_000 + h.stamp.nanosec
 
 
-def load_plan(path, topics=None, remap=None, exclude=(), use_header_stamps=False) -> Plan:
-    """Read the chosen topics of a bag into a Plan (every failure a one-line BagError)."""
+def load_plan(path, topics=None, remap=None, exclude=(), use_header_stamps=False,
+              stream=False) -> Plan:
+    """
+    Read the chosen topics of a bag into a Plan (every failure a one-line BagError).
+
+    stream: read only the times now and the messages while publishing, in bounded
+    memory (the bag is read twice); otherwise the messages are held.
+    """
     remap = remap or {}
     reader = open_reader(path)
-    rows = []
+    times = []
     with reading(path, reader):
         conns = _selected(reader.connections, topics, exclude)
         out = {}
@@ -93,15 +141,33 @@ def load_plan(path, topics=None, remap=None, exclude=(), use_header_stamps=False
                 raise BagError(f'{name}: two types ({out[name][1]}, {c.msgtype})')
             out.setdefault(name, (len(out), c.msgtype, c.qos))
         index = {c.id: out[remap.get(_absolute(c.topic), _absolute(c.topic))][0] for c in conns}
+        rows = []
         for conn, t_log, raw in reader.messages(connections=conns):
             t = _header_ns(raw, conn.msgtype, t_log) if use_header_stamps else t_log
-            rows.append((t, len(rows), index[conn.id], bytes(raw)))
-    if not rows:
+            times.append(t)
+            if not stream:
+                rows.append((t, index[conn.id], bytes(raw)))
+    if not times:
         raise BagError(f'{path}: no messages to replay')
-    rows.sort()  # by time; ties keep the bag's order
     names = sorted(out, key=lambda n: out[n][0])
-    return Plan(tuple(names), tuple(out[n][1] for n in names), tuple(out[n][2] for n in names),
-                tuple(r[0] for r in rows), tuple(r[2] for r in rows), tuple(r[3] for r in rows))
+    head = (tuple(names), tuple(out[n][1] for n in names), tuple(out[n][2] for n in names))
+    if stream:
+        times = np.asarray(times, dtype=np.int64)
+
+        def source():
+            bag = open_reader(path)
+            chosen = [c for c in bag.connections if any(
+                c.topic == x.topic and c.msgtype == x.msgtype for x in conns)]
+            ids = {c.id: index[x.id] for c in chosen for x in conns
+                   if c.topic == x.topic and c.msgtype == x.msgtype}
+            with reading(path, bag):
+                items = ((int(t), ids[c.id], bytes(raw)) for t, (c, _, raw)
+                         in zip(times, bag.messages(connections=chosen)))
+                yield from in_order(items, times)
+        return Plan(*head, source=source, n=len(times))
+    rows = list(in_order(rows, [r[0] for r in rows]))  # by time; ties keep the bag's order
+    return Plan(*head, tuple(r[0] for r in rows), tuple(r[1] for r in rows),
+                tuple(r[2] for r in rows))
 
 
 def due_s(t_ns: int, t0_ns: int, rate: float) -> float:
@@ -202,11 +268,11 @@ class Player:
 
     def play_once(self, stop=lambda: False) -> bool:
         """Publish the plan once with its timing; return False if stopped."""
-        p = self.plan
-        t0 = p.t_ns[0]
         start = time.perf_counter()
-        last_clock = None
-        for t, i, raw in zip(p.t_ns, p.topic_index, p.raw):
+        last_clock = t0 = None
+        for t, i, raw in self.plan.rows():
+            if t0 is None:
+                t0 = t
             if self.clock_pub is not None and last_clock is not None and t > last_clock:
                 for tick in clock_ticks(last_clock, t, self.clock_period_ns):
                     if not self._wait(start + due_s(tick, t0, self.rate), stop):

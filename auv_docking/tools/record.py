@@ -32,6 +32,10 @@ def build_parser():
                    help='warn when a named topic has not appeared after S [s] (default 10)')
     p.add_argument('--use-sim-time', action='store_true',
                    help='stamp messages with /clock instead of the wall clock')
+    p.add_argument('--executor', choices=('events', 'single'), default='events',
+                   help='rclpy executor: events (default: several times the throughput; '
+                        'losses from DDS message-lost events) or single (also counts gaps '
+                        "in the publishers' sequence numbers, which needs message info)")
     add_domain_id(p)
     return p
 
@@ -40,14 +44,17 @@ def _log(line: str):
     print(line, file=sys.stderr, flush=True)
 
 
-def _drain(executor, recorder, max_s: float = 2.0):
-    """Take what is still queued: spin until three spins in a row write nothing."""
+def _drain(executor, recorder, quiet_s: float = 0.2, max_s: float = 2.0):
+    """Take what is still queued or in flight: spin until nothing came for quiet_s."""
     deadline = time.monotonic() + max_s
-    quiet = 0
-    while quiet < 3 and time.monotonic() < deadline:
-        before = sum(recorder.counts.values())
+    last, quiet_since = -1, time.monotonic()
+    while time.monotonic() < deadline:
+        n = sum(recorder.counts.values())
+        if n != last:
+            last, quiet_since = n, time.monotonic()
+        elif time.monotonic() - quiet_since >= quiet_s:
+            break
         executor.spin_once(timeout_sec=0.02)
-        quiet = quiet + 1 if sum(recorder.counts.values()) == before else 0
 
 
 def record(args) -> int:
@@ -69,9 +76,14 @@ def record(args) -> int:
         overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []
         node = Node('docking_record', context=ctx, parameter_overrides=overrides,
                     start_parameter_services=False, enable_rosout=False)
-        recorder = BagRecorder(node, args.output, args.storage)
+        events = args.executor == 'events'
+        recorder = BagRecorder(node, args.output, args.storage, sequence_gaps=not events)
         disc = Discovery(recorder, args.topics or None, log=_log)
-        executor = SingleThreadedExecutor(context=ctx)
+        if events:
+            from rclpy.experimental import EventsExecutor
+            executor = EventsExecutor(context=ctx)
+        else:
+            executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(node)
         disc.poll()
         node.create_timer(args.poll, disc.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -126,7 +126,7 @@ def main(argv=None):
         exclude = list(args.exclude) + ([CLOCK_TOPIC] if args.clock else [])
         try:
             plan = load_plan(args.bag, args.topics, parse_remaps(args.remap), exclude,
-                             args.header_stamps)
+                             args.header_stamps, stream=True)
             info = topic_info(args.bag) if args.handshake else {}
         except BagError as e:
             raise ValueError(with_damage(str(e))) from None
