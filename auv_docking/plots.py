@@ -1,6 +1,12 @@
 """
 The paper's figures (Figs. 4-7, or 8-11 with noise) from a history of named columns.
 
+Fig. 4 trajectory (headings, switch circle, docking path), Fig. 5 velocities, Fig. 6
+inputs (applied, unsaturated command, limits), Fig. 7 errors (units on every panel,
+alpha_1 in degrees, l_xd against l_x), and a figure the paper does not have: the
+stage-2 damping estimates against their true values. Each file's title (and its PNG
+Title metadata) names the paper figure it reproduces.
+
 The history is any mapping name -> 1-D array with the columns of
 `core.simulate.COLS` that it has (an offline run, or a bag read back): a figure is
 drawn from what is there, a missing column is left out of it.
@@ -15,6 +21,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 NAMES = ('trajectory', 'velocities', 'inputs', 'errors')
+PAPER_FIG = {'trajectory': 4, 'velocities': 5, 'inputs': 6, 'errors': 7}  # 8-11 noisy
+# vehicle.<name>, its unit; the estimate is the column psi_hat_<name without '_'>
+DAMPING = (('D_u', 'kg/s'), ('D_uu', 'kg/m'), ('D_v', 'kg/s'), ('D_vv', 'kg/m'),
+           ('D_w', 'kg m^2/s'), ('D_ww', 'kg m^2'))
+OFF_SCALE = 3.0  # an input axis shows up to this many times the saturation limit
 
 
 def _has(h, *names):
@@ -26,74 +37,186 @@ def _switch_line(ax, t_switch):
         ax.axvline(t_switch, color='0.5', ls=':', lw=1)
 
 
-def plot_trajectory(ax, h, station, t_switch):
-    """Fig. 4: trajectory, transponders (red crosses), start, switch and end."""
-    ax.plot(h['x'], h['y'], lw=1.2, label='vehicle')
-    tl, tr = station
-    ax.plot([tl[0], tr[0]], [tl[1], tr[1]], 'rx', ms=8, mew=2, label='transponders')
-    ax.plot(h['x'][0], h['y'][0], 'go', label='start')
+def plot_trajectory(ax, h, station, t_switch, switch_range=None):
+    """
+    Fig. 4: trajectory with headings, transponders, docking path, switch circle, events.
+
+    station is (t_l, t_r) [m]; switch_range [m] draws the circle of the stage switch.
+    """
+    from .core.params import Station
+    from .core import scene
+    st = Station(t_l=tuple(station[0]), t_r=tuple(station[1]))
+    x, y = np.asarray(h['x'], float), np.asarray(h['y'], float)
+    ax.plot(x, y, lw=1.2, label='vehicle')
+    if _has(h, 'psi'):
+        k = scene.arrow_points(x, y, 14)
+        psi = np.asarray(h['psi'], float)[k]
+        ext = max(np.nanmax(x) - np.nanmin(x), np.nanmax(y) - np.nanmin(y), 1.0)
+        ax.quiver(x[k], y[k], np.cos(psi), np.sin(psi), angles='xy', scale_units='xy',
+                  scale=1.0 / (0.045 * ext), width=0.004, color='tab:blue',
+                  label='heading (body x)')
+    tp = scene.transponders(st)
+    ax.plot(tp[:, 0], tp[:, 1], 'rx', ms=8, mew=2, label='transponders')
+    if switch_range is not None:
+        c = scene.switch_circle(st, switch_range)
+        ax.plot(c[:, 0], c[:, 1], '--', color='0.45', lw=1,
+                label=f'switch circle ({switch_range:g} m)')
+        path = scene.docking_path(st, 1.5 * switch_range)
+        ax.plot(path[:, 0], path[:, 1], '-', color='tab:green', lw=1, alpha=0.7,
+                label='docking path (l_y = 0)')
+    ax.plot(x[0], y[0], 'go', label='start')
     if t_switch is not None and _has(h, 't'):
         k = int(np.searchsorted(h['t'], t_switch))
         k = min(k, len(h['t']) - 1)
-        ax.plot(h['x'][k], h['y'][k], 'ks', mfc='none', label='stage switch')
-    ax.plot(h['x'][-1], h['y'][-1], 'k*', label='end')
-    ax.set_xlabel('x [m]')
+        ax.plot(x[k], y[k], 'ks', mfc='none', label='stage switch')
+    ax.plot(x[-1], y[-1], 'k*', label='end')
+    ax.set_xlabel('x [m] (world frame)')
     ax.set_ylabel('y [m]')
     ax.set_aspect('equal', adjustable='datalim')
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
 
 
 def _series(fig, h, rows, t_switch, t_key='t'):
+    """Draw one panel per row (ylabel, [(column, label, style)...]) against t."""
     axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, (ylabel, names) in zip(axes, rows):
-        for n in names:
+    for ax, (ylabel, series) in zip(axes, rows):
+        drawn = 0
+        for item in series:
+            n, label, style = item if isinstance(item, tuple) else (item, item, {})
             if _has(h, n):
-                ax.plot(h[t_key], h[n], lw=1, label=n)
-        ax.set_ylabel(ylabel)
+                ax.plot(h[t_key], h[n], label=label, **{'lw': 1, **style})
+                drawn += 1
+        ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(True, alpha=0.3)
-        if sum(_has(h, n) for n in names) > 1:
+        if drawn > 1:
             ax.legend(fontsize=7, loc='upper right')
         _switch_line(ax, t_switch)
     axes[-1].set_xlabel('t [s]')
     return axes
 
 
-def write_figures(h, out_dir, station, t_switch=None, noisy=False, title=''):
-    """Write the four figures as PNG files into out_dir; return their paths."""
+def _inputs(fig, h, t_switch, limits):
+    """
+    Fig. 6: applied tau (saturated) and the law's unsaturated command, with the limits.
+
+    The unsaturated command of the paper's scenario peaks at tens of kN, 100 times the
+    limits; the axis stops at OFF_SCALE times the limit and the peak is written in.
+    """
+    rows = [('tau_u [N]', 'tau_u'), ('tau_v [N]', 'tau_v'), ('tau_w [N m]', 'tau_w')]
+    axes = _series(fig, h, [(label, [(n, f'{n} applied', {})]) for label, n in rows],
+                   t_switch)
+    for ax, (_, n), lim in zip(axes, rows, limits or (None,) * 3):
+        cmd = n + '_cmd'
+        if _has(h, cmd):
+            c = np.asarray(h[cmd], float)
+            ax.plot(h['t'], c, lw=0.8, ls='--', color='tab:orange',
+                    label=f'{n}_cmd (law, before saturation)')
+            peak = np.nanmax(np.abs(c)) if np.isfinite(c).any() else 0.0
+            if lim is not None and peak > OFF_SCALE * lim:
+                ax.set_ylim(-OFF_SCALE * lim, OFF_SCALE * lim)
+                ax.text(0.01, 0.04, f'{cmd} peaks at {peak:,.0f} (off scale)',
+                        transform=ax.transAxes, fontsize=7, color='tab:orange')
+        if lim is not None:
+            for sgn in (1, -1):
+                ax.axhline(sgn * lim, color='tab:red', lw=0.8, ls=':',
+                           label=f'limit +/-{lim:g}' if sgn > 0 else None)
+        if len(ax.get_lines()) > 1:
+            ax.legend(fontsize=6, loc='upper right')
+
+
+ERROR_ROWS = [
+    ('z1 [m^2]', [('z1', 'z1 = |t_l|^2 - |t_r|^2 (stage 1)', {})]),
+    ('velocity errors [m/s]', [('z2', 'z2 (stage 1)', {}), ('z3x', 'z3x (stage 1)', {}),
+                               ('z3y', 'z3y (stage 1)', {}), ('z8x', 'z8x (stage 2)', {}),
+                               ('z8y', 'z8y (stage 2)', {})]),
+    ('yaw-rate errors [rad/s]', [('z4', 'z4 (stage 1)', {}), ('z9', 'z9 (stage 2)', {})]),
+    ('distances [m]', [('l_x', 'l_x', {}), ('l_xd', 'l_xd (desired l_x, stage 2)',
+                                            {'ls': '--'}),
+                       ('l_y', 'l_y', {}), ('z6x', 'z6x = l_x - l_xd', {'lw': 0.8})]),
+    ('alpha_1 [deg]', [('alpha_1_deg', 'alpha_1 (= z7 in stage 2)', {})]),
+]
+
+
+def _damping(fig, h, t_switch, true):
+    """The stage-2 damping estimates psi_hat, eqs. (31)-(32), against the true values."""
+    axes = fig.subplots(3, 2, sharex=True).ravel()
+    for ax, (name, unit) in zip(axes, DAMPING):
+        col = 'psi_hat_' + name.replace('_', '')
+        if _has(h, col):
+            ax.plot(h['t'], h[col], lw=1, label='estimate')
+        if true is not None:
+            ax.axhline(true[name], color='k', ls='--', lw=0.8, label='true (vehicle)')
+        ax.set_ylabel(f'{name} [{unit}]', fontsize=8)
+        ax.grid(True, alpha=0.3)
+        _switch_line(ax, t_switch)
+    axes[0].legend(fontsize=7)
+    for ax in axes[-2:]:
+        ax.set_xlabel('t [s]')
+
+
+def _save(fig, path, title, description):
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata={'Title': title, 'Description': description})
+    plt.close(fig)
+    return path
+
+
+def write_figures(h, out_dir, station, t_switch=None, noisy=False, title='', scenario=None):
+    """
+    Write the figures as PNG files into out_dir; return their paths.
+
+    Figs. 4-7 of the paper (8-11 with noise), each titled with the figure it reproduces,
+    and the damping estimates (not a figure of the paper). With the scenario, Fig. 4
+    has the switch circle and docking path, Fig. 6 the saturation limits, and the
+    damping figure the true values.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     first = 8 if noisy else 4
-    paths = []
-    specs = {
-        'velocities': [('u [m/s]', ['u']), ('v [m/s]', ['v']), ('w [rad/s]', ['w'])],
-        'inputs': [('tau_u [N]', ['tau_u']), ('tau_v [N]', ['tau_v']),
-                   ('tau_w [N m]', ['tau_w'])],
-        'errors': [('stage 1', ['z1_scaled', 'z2', 'z3x', 'z3y', 'z4']),
-                   ('stage 2', ['z6x', 'z6y', 'z7', 'z8x', 'z8y', 'z9']),
-                   ('l [m], alpha_1 [rad]', ['l_x', 'l_y', 'alpha_1'])],
-    }
+    what = 'noisy, Section 4' if noisy else 'noise-free, Section 4'
+    extra = f' ({title})' if title else ''
     h = dict(h)
-    if 'z1' in h:
-        h['z1_scaled'] = np.asarray(h['z1']) / 100.0  # z1/100 [m^2] fits the other axes
-    for i, name in enumerate(NAMES):
-        fig = plt.figure(figsize=(7, 6 if name != 'trajectory' else 6))
+    if 'alpha_1' in h:
+        h['alpha_1_deg'] = np.degrees(np.asarray(h['alpha_1'], float))
+    a = scenario.actuation if scenario is not None else None
+    limits = (a.tau_u_max, a.tau_v_max, a.tau_w_max) if a is not None else None
+    paths = []
+    for name in NAMES:
+        num = PAPER_FIG[name] - 4 + first
+        path = out / f'fig{num}_{name}.png'
+        head = f'Fig. {num} of the paper ({what}): {name}{extra}'
         if name == 'trajectory':
             if not _has(h, 'x', 'y'):
-                plt.close(fig)
                 continue
-            plot_trajectory(fig.add_subplot(1, 1, 1), h, station, t_switch)
+            fig = plt.figure(figsize=(7, 6))
+            rng = scenario.supervisor.switch_range if scenario is not None else None
+            plot_trajectory(fig.add_subplot(1, 1, 1), h, station, t_switch, rng)
+        elif not _has(h, 't'):
+            continue
+        elif name == 'velocities':
+            fig = plt.figure(figsize=(7, 6))
+            _series(fig, h, [('u [m/s]', ['u']), ('v [m/s]', ['v']), ('w [rad/s]', ['w'])],
+                    t_switch)
+        elif name == 'inputs':
+            fig = plt.figure(figsize=(7, 6))
+            _inputs(fig, h, t_switch, limits)
         else:
-            if not _has(h, 't'):
-                plt.close(fig)
-                continue
-            _series(fig, h, specs[name], t_switch)
-        fig.suptitle(f'Fig. {first + i}: {name}' + (f' ({title})' if title else ''))
-        fig.tight_layout()
-        p = out / f'fig{first + i}_{name}.png'
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
+            fig = plt.figure(figsize=(7, 9))
+            _series(fig, h, ERROR_ROWS, t_switch)
+        paths.append(_save(fig, path, head, f'auv_docking: reproduces Fig. {num} of the '
+                                            f'paper (two-step AUV docking, 2014)'))
+    if _has(h, 't') and any(_has(h, 'psi_hat_' + n.replace('_', '')) for n, _ in DAMPING):
+        v = scenario.vehicle if scenario is not None else None
+        true = {n: getattr(v, n) for n, _ in DAMPING} if v is not None else None
+        fig = plt.figure(figsize=(8, 6))
+        _damping(fig, h, t_switch, true)
+        paths.append(_save(fig, out / 'damping_estimates.png',
+                           'Stage-2 damping estimates, eqs. (31)-(32) (no figure of the '
+                           f'paper){extra}',
+                           'auv_docking: the adaptation of stage 2; the paper has no '
+                           'figure of it'))
     return paths
 
 

@@ -247,7 +247,13 @@ class Player:
 
     def subscribers_ready(self, n: int) -> bool:
         """Tell whether every replayed topic has at least n subscriptions."""
-        return all(p.get_subscription_count() >= n for p in self.pubs)
+        return not self.short_of_subscribers(n)
+
+    def short_of_subscribers(self, n: int) -> list:
+        """Return the replayed topics with fewer than n subscriptions, as 'topic (k)'."""
+        return [f'{topic} ({p.get_subscription_count()})'
+                for topic, p in zip(self.plan.topics, self.pubs)
+                if p.get_subscription_count() < n]
 
     def _wait(self, t_due: float, stop) -> bool:
         """Wait until perf_counter() >= t_due in slices; return False if stop() came first."""

@@ -55,6 +55,13 @@ _USER_CACHE_DIR = numba_config.CACHE_DIR
 if not _USER_CACHE_DIR:  # NUMBA_CACHE_DIR, when set, wins
     numba_config.CACHE_DIR = _cache_dir()
 
+
+
+def kernel_cached() -> bool:
+    """Tell whether numba's cache holds a compiled run_batch (else the first call compiles)."""
+    return any(Path(numba_config.CACHE_DIR).glob('**/batch.run_batch-*.nbi'))
+
+
 # Stage codes, as simulate.STAGE_CODE.
 STAGE1, STAGE2, DOCKED, FAULT, HOMING = 1, 2, 3, 5, 6
 NX = 20  # augmented state, as simulate._Continuous

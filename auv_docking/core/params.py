@@ -331,9 +331,14 @@ def _check_range(name: str, f, value):
         lo, hi = m['lo'], m['hi']
         bad_lo = x <= lo if m['lo_open'] else x < lo
         if not math.isfinite(x) or bad_lo or x > hi:
-            left = '(' if m['lo_open'] else '['
             raise ParameterError(
-                f'{name} = {value!r} is out of range {left}{lo}, {hi}] [{m["unit"]}]')
+                f'{name} = {value!r} is out of range {range_text(m)} [{m["unit"]}]')
+
+
+def range_text(meta) -> str:
+    """Return a field's range as text, '[lo, hi]' or '(lo, hi]' (one wording everywhere)."""
+    lo, hi = meta.get('lo', -INF), meta.get('hi', INF)
+    return f'{"(" if meta.get("lo_open") else "["}{lo}, {hi}]'
 
 
 def build_section(section: str, values: Mapping[str, Any], base=None):

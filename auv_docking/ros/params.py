@@ -16,8 +16,8 @@ import sys
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-from ..core.params import (build_options, flat_items, ParameterError, Scenario,
-                           scenario_from_flat, SECTIONS)
+from ..core.params import (build_options, flat_items, ParameterError, range_text,
+                           Scenario, scenario_from_flat, SECTIONS)
 
 BIG = sys.float_info.max
 ROS_BUILTIN_PREFIXES = ('use_sim_time', 'qos_overrides.', 'start_type_description_service')
@@ -66,8 +66,8 @@ def _declare(node, name, default, f, given):
     except InvalidParameterTypeException as e:
         raise ParameterError(f'{name}: wrong type ({e})') from None
     except InvalidParameterValueException:
-        lo, hi = f.metadata.get('lo'), f.metadata.get('hi')
-        raise ParameterError(f'{name} = {given.get(name)!r} is out of range [{lo}, {hi}] '
+        raise ParameterError(f'{name} = {given.get(name)!r} is out of range '
+                             f'{range_text(f.metadata)} '
                              f'[{f.metadata.get("unit", "")}]') from None
     v = p.value
     return tuple(v) if isinstance(default, tuple) else v

@@ -3,6 +3,7 @@
 import argparse
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -42,7 +43,14 @@ def run_cli(main_fn):
     old = {}
     try:
         old = raise_on_signals()
-        return main_fn()
+        code = main_fn()
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        return code
+    except BrokenPipeError:
+        # `docking_sim | head -3`: the reader is gone, which is no error of ours. Point
+        # stdout at /dev/null so the interpreter's final flush does not fail again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except (ParameterError, FileNotFoundError, ValueError) as e:
         fail(str(e))
     except Interrupted as e:

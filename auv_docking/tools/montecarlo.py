@@ -99,6 +99,16 @@ def format_summary(summ: dict) -> str:
     ])
 
 
+def _say_if_compiling(s):
+    """Say on stderr that the first run compiles the batch kernel (silent for ~20 s)."""
+    from ..core.batch import kernel_cached
+    from ..core.batch_py import needs_python_engine
+    if not needs_python_engine(s) and not kernel_cached():
+        print('docking_montecarlo: compiling the batch kernel (first run after an install '
+              'or a change of the core, about 20 s; cached afterwards)', file=sys.stderr,
+              flush=True)
+
+
 def _simulate(args, s):
     """Return (Campaign, how it ran) for the parsed arguments; progress on stderr."""
     from tqdm import tqdm
@@ -111,6 +121,7 @@ def _simulate(args, s):
         def progress(n):
             bar.update(n - bar.n)
         if args.scheduler is None and args.cluster is None:
+            _say_if_compiling(s)
             c = run_campaign(s, args.runs, args.seed, args.ring, args.workers, args.chunk,
                              progress)
             return c, {'backend': 'in-process', 'workers': args.workers}

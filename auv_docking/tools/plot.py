@@ -38,7 +38,7 @@ def main(argv=None):
             raise ValueError(with_damage(str(e))) from None
         warn_pending()
         paths = write_figures(h, args.out, station, info['t_switch'], noisy=s.noise.enabled,
-                              title=args.title)
+                              title=args.title, scenario=s)
         if not paths:
             raise ValueError(f'{args.bag}: nothing to plot')
         for p in paths:

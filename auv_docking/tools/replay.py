@@ -55,8 +55,9 @@ def _wait_for(player, n, timeout_s, stop):
         if stop():
             return False
         if time.monotonic() > deadline:
-            raise ValueError(f'--wait-for-subscribers {n}: not every topic had {n} '
-                             f'subscriptions after {timeout_s:g} s')
+            short = player.short_of_subscribers(n)
+            raise ValueError(f'--wait-for-subscribers {n}: after {timeout_s:g} s, fewer than '
+                             f'{n} subscriptions on ' + ', '.join(short))
         idle.wait(0.01)
     return True
 

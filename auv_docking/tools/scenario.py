@@ -58,7 +58,7 @@ def main(argv=None):
                 from ..plots import write_figures
                 h, _ = read_history(bag, (s.station.t_l, s.station.t_r))
                 paths = write_figures(h, args.plot, (s.station.t_l, s.station.t_r),
-                                      summ['t_switch'], noisy=s.noise.enabled)
+                                      summ['t_switch'], noisy=s.noise.enabled, scenario=s)
                 summ['figures'] = [str(p) for p in paths]
         except HarnessError as e:  # timed out, a node failed: one line, exit 1
             fail(str(e), 1)

@@ -25,14 +25,29 @@ def format_summary(summ: dict) -> str:
         return 'never' if x is None else f'{x:.3f} s'
     return '\n'.join([
         f'stage switch : {t(summ["t_switch"])}',
-        f'docked       : {"yes" if summ["docked"] else "no"} ({t(summ["t_dock"])}), '
-        f'ended {summ["stage"]} at {summ["t_end"]:.2f} s',
+        f'docked       : {docked_line(summ)}',
         f'final        : l_x = {f["l_x"]:.3f} m, l_y = {f["l_y"]:.3f} m, '
         f'alpha_1 = {f["alpha_1"]:.4f} rad',
         f'peak command : tau_u = {pk["tau_u"]:.1f} N, tau_v = {pk["tau_v"]:.1f} N, '
         f'tau_w = {pk["tau_w"]:.1f} N m (before saturation)',
         f'wall time    : {summ["wall_time_s"]:.3f} s',
     ])
+
+
+def docked_line(summ: dict) -> str:
+    """
+    Return 'yes, at 154.050 s' or 'no, ended <stage> at <t> s', times to the millisecond.
+
+    The node graph's plant publishes one more state after the stop, one control period
+    later; that time is said to be the last state, not a second docking time.
+    """
+    t_end = summ['t_end']
+    if summ['docked'] and summ['t_dock'] is not None:
+        line = f'yes, at {summ["t_dock"]:.3f} s'
+        if t_end - summ['t_dock'] > 5e-4:
+            line += f' (last plant state at {t_end:.3f} s)'
+        return line
+    return f'no, ended {summ["stage"]} at {t_end:.3f} s'
 
 
 def format_gains(rep: dict) -> str:
@@ -63,7 +78,7 @@ def main(argv=None):
             from ..plots import write_figures
             h = _history(r)
             paths = write_figures(h, args.plot, (s.station.t_l, s.station.t_r),
-                                  r.t_switch, noisy=s.noise.enabled)
+                                  r.t_switch, noisy=s.noise.enabled, scenario=s)
             summ['figures'] = [str(p) for p in paths]
         if args.json:
             print_json(summ)
