@@ -14,8 +14,28 @@ INF = math.inf
 DOMAIN_ID_MAX = 232  # Fast DDS on Linux: the ports of a larger ROS_DOMAIN_ID overflow
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, but an option name is never broken at its hyphen when wrapped."""
+
+    def _split_lines(self, text, width):
+        import textwrap
+        return textwrap.wrap(self._whitespace_matcher.sub(' ', text).strip(), width,
+                             break_on_hyphens=False)
+
+    def _fill_text(self, text, width, indent):
+        import textwrap
+        return textwrap.fill(self._whitespace_matcher.sub(' ', text).strip(), width,
+                             initial_indent=indent, subsequent_indent=indent,
+                             break_on_hyphens=False)
+
+
 class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line on stderr and exit code 2."""
+
+    def __init__(self, *args, **kwargs):
+        """Make the parser; its help wraps with HelpFormatter unless told otherwise."""
+        kwargs.setdefault('formatter_class', HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):
         """Print `error: PROG: MESSAGE` and exit 2."""
