@@ -53,6 +53,7 @@ GRAPH_TOPICS = {
     'cmd/wrench': ('geometry_msgs/msg/WrenchStamped', qos.COMMAND),
     'docking/state': ('diagnostic_msgs/msg/DiagnosticStatus', qos.LATCHED),
     'docking/errors': ('sensor_msgs/msg/JointState', qos.RELIABLE),
+    'docking/markers': ('visualization_msgs/msg/MarkerArray', qos.LATCHED),
     'sim/odom': ('nav_msgs/msg/Odometry', qos.RELIABLE),
     'sim/usbl_ready': ('std_msgs/msg/Header', qos.RELIABLE),
     '/clock': ('rosgraph_msgs/msg/Clock', qos.CLOCK),

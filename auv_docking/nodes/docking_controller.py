@@ -16,6 +16,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 from .options import CONTROLLER_READS, ControllerOptions
 from ..core.runtime import ControllerRuntime, SAFE_WRENCH
@@ -27,6 +28,7 @@ from ..core.usbl import Measurement
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
 from ..ros.lockstep import Lockstep, RESEND
+from ..ros.markers import MarkerFeed
 from ..ros.params import declare_scenario
 from ..ros.run import run_node
 
@@ -85,9 +87,20 @@ class DockingController(Node):
                                      raw=True)
         else:
             self.create_timer(self.period, self.on_timer)
+        self.markers = self.make_markers()
         if self.opts.autostart:
             self.rt.start(self.now_s())
         self.publish_state()
+
+    def make_markers(self):
+        """Return the docking/markers feed (the static scene published at once), or None."""
+        o = self.opts
+        if o.markers_rate_hz <= 0.0:
+            return None
+        pub = self.create_publisher(MarkerArray, 'docking/markers', qos.LATCHED)
+        feed = MarkerFeed(pub, self.scenario, o.markers_rate_hz, o.markers_frame)
+        feed.publish(0 if o.lockstep else self.get_clock().now().nanoseconds)
+        return feed
 
     @property
     def cs(self):
@@ -183,6 +196,8 @@ class DockingController(Node):
                 t_ns, error_values(self.cs, res.out, t, res.measurement)))
         if (self.rt.stage, res.faults) != self.published:
             self.publish_state()
+        if self.markers is not None:
+            self.markers.on_step(t_ns, res.measurement)
 
     def publish_state(self):
         """Publish docking/state (latched): the stage, or 'fault' with the latched stage."""

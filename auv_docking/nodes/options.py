@@ -22,6 +22,10 @@ class ControllerOptions:
                                        'docking/start')
     lockstep: bool = param(False, '', 'step on sim/usbl_ready (lockstep simulation) '
                                       'instead of a timer')
+    markers_rate_hz: float = nonneg(1.0, 'Hz', 'docking/markers (RViz, Foxglove) per second '
+                                               'of the control stamps; 0 = none', hi=100.0)
+    markers_frame: str = param('station', '', 'frame of docking/markers: the scenario world '
+                                              'frame, that of station.t_l, station.t_r')
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,77 @@
+"""
+What each node offers: topics, services and parameter classes (for --help and the docs).
+
+test/test_node_help.py checks this table against the topics and services the nodes
+really create, so it cannot drift from them.
+"""
+
+from typing import NamedTuple
+
+from .help import Port
+from .options import ControllerOptions, PlantOptions, UsblDriverOptions, UsblSimOptions
+
+
+class NodeInfo(NamedTuple):
+    """A node's interface: its own parameter dataclass, scenario sections, ports."""
+
+    options: type
+    sections: tuple | None  # scenario sections declared (None: all of them)
+    ports: tuple
+
+
+_FIX = 'geometry_msgs/msg/PointStamped'
+_DIAG = Port('pub', '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
+             'health: counters per reason, link state, stage')
+
+NODES = {
+    'docking_controller': NodeInfo(ControllerOptions, None, (
+        Port('pub', 'cmd/wrench', 'geometry_msgs/msg/WrenchStamped',
+             'force.x = tau_u, force.y = tau_v [N], torque.z = tau_omega [N m], base_link'),
+        Port('pub', 'docking/state', 'diagnostic_msgs/msg/DiagnosticStatus',
+             'latched: message = stage; values reason, fault, t_start, t_switch, t_dock'),
+        Port('pub', 'docking/errors', 'sensor_msgs/msg/JointState',
+             'name[] = variable, position[] = value: range, l_x, l_y, alpha_1, z1..z9, '
+             'l_xd, commanded tau, damping estimates'),
+        Port('pub', 'docking/markers', 'visualization_msgs/msg/MarkerArray',
+             'latched, markers_rate_hz: transponders, docking path, switch circle, vehicle '
+             'trail, in frame markers_frame (the station frame)'),
+        _DIAG,
+        Port('sub', 'usbl/left', _FIX, 'left transponder in base_link [m], stamp = '
+                                       'measurement time'),
+        Port('sub', 'usbl/right', _FIX, 'right transponder in base_link [m]'),
+        Port('sub', 'nav/twist', 'geometry_msgs/msg/TwistStamped',
+             'linear.x = u, linear.y = v [m/s], angular.z = omega [rad/s]'),
+        Port('sub', 'sim/usbl_ready', 'std_msgs/msg/Header',
+             'lockstep only: the USBL simulator is done with the step at this stamp'),
+        Port('srv', 'docking/start', 'std_srvs/srv/Trigger', 'idle -> stage 1 (homing in '
+                                                             'mode anywhere)'),
+        Port('srv', 'docking/abort', 'std_srvs/srv/Trigger',
+             'stop commanding (one zero wrench), state aborted'),
+    )),
+    'plant_simulator': NodeInfo(PlantOptions, None, (
+        Port('pub', 'sim/odom', 'nav_msgs/msg/Odometry', 'ground truth pose and velocity'),
+        Port('pub', 'nav/twist', 'geometry_msgs/msg/TwistStamped',
+             'measured body velocity (Section 4 noise when enabled)'),
+        Port('pub', '/clock', 'rosgraph_msgs/msg/Clock', 'sim time (lockstep)'),
+        _DIAG,
+        Port('sub', 'cmd/wrench', 'geometry_msgs/msg/WrenchStamped', 'the command applied'),
+        Port('sub', 'docking/state', 'diagnostic_msgs/msg/DiagnosticStatus',
+             'runs while docking is active, stops at docked/aborted'),
+    )),
+    'usbl_simulator': NodeInfo(UsblSimOptions, None, (
+        Port('pub', 'usbl/left', _FIX, 'simulated fix of the left transponder, base_link'),
+        Port('pub', 'usbl/right', _FIX, 'simulated fix of the right transponder'),
+        Port('pub', 'sim/usbl_ready', 'std_msgs/msg/Header',
+             'lockstep: end of step, frame_id lists the fixes sent'),
+        _DIAG,
+        Port('sub', 'sim/odom', 'nav_msgs/msg/Odometry', 'ground truth from the plant'),
+    )),
+    'usbl_driver': NodeInfo(UsblDriverOptions, None, (
+        Port('pub', 'usbl/left', _FIX, 'fix of the left transponder, base_link (FLU), stamp '
+                                       '= acoustic measurement time'),
+        Port('pub', 'usbl/right', _FIX, 'fix of the right transponder'),
+        _DIAG,
+        Port('sub', 'nav/imu', 'sensor_msgs/msg/Imu',
+             'vehicle attitude (heading_topic, heading_type imu; or nav_msgs/msg/Odometry)'),
+    )),
+}
