@@ -139,7 +139,7 @@ ERROR_ROWS = [
 
 
 def _damping(fig, h, t_switch, true):
-    """The stage-2 damping estimates psi_hat, eqs. (31)-(32), against the true values."""
+    """Draw the stage-2 damping estimates psi_hat, eqs. (31)-(32), against the true values."""
     axes = fig.subplots(3, 2, sharex=True).ravel()
     for ax, (name, unit) in zip(axes, DAMPING):
         col = 'psi_hat_' + name.replace('_', '')

@@ -54,7 +54,7 @@ def test_help_exits_0_fast_without_starting_ros(tmp_path, name):
     # units, ranges and defaults come from the descriptors' metadata
     if name == 'docking_controller':
         assert '\n  stage1.V_d (double [m/s], default 1; range (0.0, inf])' in out
-        assert 'supervisor.range_source (string, default \'measured\'; one of measured, true)' \
+        assert "supervisor.range_source (string, default 'measured'; one of measured, true)" \
             in out
 
 

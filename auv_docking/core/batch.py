@@ -56,7 +56,6 @@ if not _USER_CACHE_DIR:  # NUMBA_CACHE_DIR, when set, wins
     numba_config.CACHE_DIR = _cache_dir()
 
 
-
 def kernel_cached() -> bool:
     """Tell whether numba's cache holds a compiled run_batch (else the first call compiles)."""
     return any(Path(numba_config.CACHE_DIR).glob('**/batch.run_batch-*.nbi'))

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .usbl import dock_position, direction_of_arrival
+from .usbl import direction_of_arrival, dock_position
 
 
 def switch_circle(station, radius: float, n: int = 73) -> np.ndarray:
@@ -98,7 +98,7 @@ class Trail:
         return True
 
     def points(self) -> np.ndarray:
-        """Return the kept points (k x 2) [m], oldest first."""
+        """Return the kept points, oldest first: an array (k x 2) [m]."""
         size = len(self.buf)
         if self.n <= size:
             return self.buf[:self.n].copy()

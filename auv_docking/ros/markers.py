@@ -25,8 +25,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core import scene
 from . import convert
+from ..core import scene
 
 NS = 'docking'
 TRANSPONDERS, PATH, CIRCLE, TRAIL, VEHICLE = range(5)
