@@ -38,6 +38,7 @@ setup(
             'docking_evaluate = auv_docking.tools.evaluate:main',
             'docking_plot = auv_docking.tools.plot:main',
             'docking_bag_repair = auv_docking.tools.bag_repair:main',
+            'docking_ctl = auv_docking.tools.ctl:main',
         ],
     },
 )

@@ -76,7 +76,9 @@ def test_our_recording_is_read_by_the_mcap_reader(live):
 def test_plot_of_the_live_bag(live, tmp_path, capsys):
     bag, _ = live
     assert plot_cli.main([str(bag), '--out', str(tmp_path)]) == 0
-    assert len(capsys.readouterr().out.split()) == 4
+    names = sorted(p.rsplit('/', 1)[-1] for p in capsys.readouterr().out.split())
+    assert names == ['damping_estimates.png', 'fig10_inputs.png', 'fig11_errors.png',
+                     'fig8_trajectory.png', 'fig9_velocities.png']
 
 
 def _fresh_controller(ctx, add, bag, tmp_path):

@@ -1,0 +1,268 @@
+"""
+docking_ctl: start, abort, check and watch docking on a live docking_controller.
+
+  docking_ctl status             the stage on docking/state (latched), one line
+  docking_ctl start              call docking/start (idle -> stage 1, or homing)
+  docking_ctl abort              call docking/abort (one zero wrench, then silence)
+  docking_ctl watch              stage, range, l_x, l_y, alpha_1, commands and faults as
+                                 they change: refreshed in place on a terminal, one line
+                                 per update when piped
+
+With a ROS install the same is `ros2 service call /docking/start std_srvs/srv/Trigger`,
+`ros2 service call /docking/abort std_srvs/srv/Trigger` and `ros2 topic echo
+/docking/state`. Exit code 0 on success; 1 when the node does not answer within
+--timeout or refuses (one line on stderr saying so); 2 for bad arguments.
+"""
+
+import argparse
+import math
+import os
+import sys
+import time
+
+from .common import HelpFormatter
+
+END_STAGES = ('docked', 'aborted', 'declined')
+IDLE_STAGES = ('idle',) + END_STAGES  # no step, no docking/errors
+
+
+def _common(suppress: bool):
+    """Return the options every command takes (before or after it: suppress in the latter)."""
+    c = argparse.ArgumentParser(add_help=False)
+
+    def d(v):
+        return argparse.SUPPRESS if suppress else v
+    c.add_argument('--timeout', type=float, default=d(5.0), metavar='S',
+                   help='wait at most S [s] for the node (default 5)')
+    c.add_argument('--namespace', default=d(''), metavar='NS',
+                   help='namespace of the docking_controller (default: none)')
+    c.add_argument('--domain-id', type=int, default=d(None),
+                   help='ROS_DOMAIN_ID (default: environment)')
+    return c
+
+
+def build_parser():
+    """Return the argument parser of docking_ctl."""
+    p = argparse.ArgumentParser(prog='docking_ctl', description=__doc__, parents=[_common(False)],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    kw = {'formatter_class': HelpFormatter, 'parents': [_common(True)]}
+    sub.add_parser('status', help='print the stage on docking/state and exit', **kw)
+    sub.add_parser('start', help='call docking/start', **kw)
+    sub.add_parser('abort', help='call docking/abort', **kw)
+    w = sub.add_parser('watch', help='follow the docking as it goes (Ctrl-C to stop)', **kw)
+    w.add_argument('--rate', type=float, default=2.0, metavar='HZ',
+                   help='updates per second at most (default 2); a stage change is shown '
+                        'at once')
+    w.add_argument('--count', type=int, default=0, metavar='N',
+                   help='stop after N updates (default: never)')
+    w.add_argument('--until-end', action='store_true',
+                   help='stop when the stage is docked, aborted or declined')
+    return p
+
+
+class CtlError(Exception):
+    """The node is not there or refused: one line for the user."""
+
+
+def _topic(ns: str, name: str) -> str:
+    ns = ns.strip('/')
+    return f'/{ns}/{name}' if ns else name
+
+
+def _where() -> str:
+    return (f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}, '
+            f'ROS_AUTOMATIC_DISCOVERY_RANGE='
+            f'{os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")}')
+
+
+def state_line(msg) -> str:
+    """Return docking/state (a DiagnosticStatus) as one line."""
+    kv = {v.key: v.value for v in msg.values}
+    parts = [msg.message]
+    if kv.get('fault'):
+        parts.append(f'fault: {kv["fault"]} (stage {kv.get("latched_stage", "?")} latched)')
+    if msg.message and kv.get('reason') and not kv.get('fault'):
+        parts.append(f'({kv["reason"]})')
+    for key in ('t_start', 't_switch', 't_dock'):
+        if kv.get(key):
+            parts.append(f'{key} {float(kv[key]):.3f} s')
+    return '  '.join(parts)
+
+
+def _num(x, fmt='{:8.2f}'):
+    return '     n/a' if x is None or not math.isfinite(x) else fmt.format(x)
+
+
+def watch_line(stage: str, fault: str, errors: dict, t: float, tau) -> str:
+    """Return one update of watch: stage, range, l_x, l_y, alpha_1, commands, faults."""
+    e = errors
+    a1 = e.get('alpha_1')
+    cmd = '/'.join(_num(e.get(k), '{:.0f}').strip() for k in ('tau_u_cmd', 'tau_v_cmd',
+                                                               'tau_w_cmd'))
+    applied = '/'.join(f'{x:.0f}' for x in tau) if tau is not None else 'n/a'
+    return (f't {_num(t)} s  {stage:<8} range {_num(e.get("range"))} m  '
+            f'l_x {_num(e.get("l_x"))} m  l_y {_num(e.get("l_y"))} m  '
+            f'alpha_1 {_num(math.degrees(a1) if a1 is not None else None, "{:7.1f}")} deg  '
+            f'tau {applied} (law {cmd}) [N, N, N m]  fault {fault or "-"}')
+
+
+class Ctl:
+    """A short-lived rclpy node in a private context: clients and subscriptions."""
+
+    def __init__(self, args):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        self.args = args
+        self.ctx = Context()
+        rclpy.init(args=[], context=self.ctx, domain_id=args.domain_id,
+                   signal_handler_options=rclpy.SignalHandlerOptions.NO)
+        self.node = Node(f'docking_ctl_{os.getpid()}', context=self.ctx,
+                         start_parameter_services=False, enable_rosout=False)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+
+    def close(self):
+        """Destroy the node and shut the private context down."""
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
+
+    def spin_until(self, predicate, timeout_s: float) -> bool:
+        """Spin until predicate() or timeout_s [s]; return predicate()."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline -
+                                                              time.monotonic())))
+        return predicate()
+
+    def trigger(self, name: str) -> str:
+        """Call a std_srvs/Trigger service; return its message or raise CtlError."""
+        from std_srvs.srv import Trigger
+        srv = _topic(self.args.namespace, name)
+        client = self.node.create_client(Trigger, srv)
+        t = self.args.timeout
+        if not self.spin_until(client.service_is_ready, t):
+            raise CtlError(f'{srv}: no docking_controller answered within {t:g} s '
+                           f'(is it running? {_where()})')
+        fut = client.call_async(Trigger.Request())
+        if not self.spin_until(fut.done, t):
+            raise CtlError(f'{srv}: no response within {t:g} s')
+        res = fut.result()
+        if not res.success:
+            raise CtlError(f'{srv} refused: {res.message}')
+        return res.message
+
+    def state_sub(self, got: list):
+        """Subscribe to docking/state (latched) into got; return the topic name."""
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from ..ros import qos
+        topic = _topic(self.args.namespace, 'docking/state')
+        self.node.create_subscription(DiagnosticStatus, topic, got.append, qos.LATCHED)
+        return topic
+
+    def first_state(self, got: list, topic: str):
+        """Wait for the latched docking/state; raise CtlError naming why it did not come."""
+        t = self.args.timeout
+        if not self.spin_until(lambda: got, t):
+            who = 'no docking_controller' if not self.node.count_publishers(topic) else \
+                'the docking_controller has published no state'
+            raise CtlError(f'{topic}: {who} within {t:g} s (is it running? {_where()})')
+        return got[-1]
+
+
+def _status(ctl):
+    got = []
+    msg = ctl.first_state(got, ctl.state_sub(got))
+    print(state_line(msg))
+
+
+def _watch(ctl, args, out):
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+    if not args.rate > 0.0:
+        raise ValueError(f'--rate {args.rate}: must be > 0')
+    states, last = [], {'errors': None, 'tau': None, 'n': 0}
+    topic = ctl.state_sub(states)
+
+    def on_errors(m):
+        last['errors'] = m
+        last['n'] += 1
+
+    def on_cmd(m):
+        last['tau'] = (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z)
+    # best effort: a slow terminal must never hold the controller's reliable writer back
+    ctl.node.create_subscription(JointState, _topic(args.namespace, 'docking/errors'),
+                                 on_errors, qos_profile_sensor_data)
+    ctl.node.create_subscription(WrenchStamped, _topic(args.namespace, 'cmd/wrench'), on_cmd,
+                                 qos_profile_sensor_data)
+    ctl.first_state(states, topic)
+    tty = out.isatty()
+    period, shown, n, next_t = 1.0 / args.rate, None, 0, 0.0
+    # an active controller sends both at every step: wait (a little) for the first of each
+    ctl.spin_until(lambda: states[-1].message in IDLE_STAGES or (
+        last['errors'] is not None and last['tau'] is not None), args.timeout)
+    while True:
+        ctl.executor.spin_once(timeout_sec=0.02)
+        st = states[-1]
+        kv = {v.key: v.value for v in st.values}
+        m = last['errors']
+        errors = dict(zip(m.name, m.position)) if m is not None else {}
+        t = (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) if m is not None else None
+        key = (st.message, kv.get('fault', ''), last['n'], len(states))
+        now = time.monotonic()
+        stage_changed = shown is None or key[:2] != shown[:2]
+        if key == shown or (now < next_t and not stage_changed):
+            continue
+        line = watch_line(st.message, kv.get('fault', ''), errors, t, last['tau'])
+        out.write(f'\r\x1b[K{line}' if tty else line + '\n')
+        out.flush()
+        shown, next_t, n = key, now + period, n + 1
+        if (args.count and n >= args.count) or (args.until_end and st.message in END_STAGES):
+            break
+    if tty:
+        out.write('\n')
+        out.flush()
+
+
+def main(argv=None):
+    """Entry point of docking_ctl."""
+    args = build_parser().parse_args(argv)
+    if not args.timeout > 0.0:
+        print(f'error: --timeout {args.timeout}: must be > 0', file=sys.stderr)
+        return 2
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    ctl = None
+    try:
+        ctl = Ctl(args)
+        if args.command == 'status':
+            _status(ctl)
+        elif args.command == 'watch':
+            _watch(ctl, args, sys.stdout)
+        else:
+            print(f'{_topic(args.namespace, "docking/" + args.command)}: ok, '
+                  f'{ctl.trigger("docking/" + args.command)}')
+        return 0
+    except CtlError as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 1
+    except ValueError as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        if args.command == 'watch' and sys.stdout.isatty():
+            print()
+        return 0
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    finally:
+        if ctl is not None:
+            ctl.close()
+
+
+if __name__ == '__main__':  # pragma: no cover
+    raise SystemExit(main())

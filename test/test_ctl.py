@@ -1,0 +1,131 @@
+"""docking_ctl against the real nodes as processes: status, start, watch, abort; no node."""
+
+from contextlib import contextmanager
+import os
+from pathlib import Path
+import pty
+import shutil
+import signal
+import subprocess
+import sys
+
+from auv_docking.config import load_scenario
+from auv_docking.harness import _node_command, LOCKSTEP, NODES, write_params_file
+import pytest
+from ros_util import next_domain_id
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).parent.parent
+# far out and slow to finish: the run is still going when the test aborts it
+FAR = ['initial.x=-3000.0', 'initial.y=100.0', 'sim.t_max=3000.0']
+
+
+def _ctl_command():
+    exe = Path(sys.executable).parent / 'docking_ctl'
+    if exe.is_file():
+        return [str(exe)]
+    found = shutil.which('docking_ctl')
+    return [found] if found else [sys.executable, '-m', 'auv_docking.tools.ctl']
+
+
+def _env(tmp_path, domain):
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOG_DIR=str(tmp_path / 'log'),
+                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+
+
+def ctl(env, *args, timeout=60, **kw):
+    """Run docking_ctl; return the CompletedProcess."""
+    return subprocess.run(_ctl_command() + list(args), capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT, **kw)
+
+
+@contextmanager
+def live_nodes(tmp_path, env, sets):
+    """Start the three nodes as processes (lockstep, not started); stop them after."""
+    params = write_params_file(load_scenario('paper.yaml', sets), tmp_path / 'p.yaml',
+                               LOCKSTEP)
+    procs = []
+    try:
+        for name in NODES:
+            log = open(tmp_path / f'{name}.log', 'w')
+            procs.append(subprocess.Popen(_node_command(name) + ['--ros-args', '--params-file',
+                                                                 str(params)],
+                                          env=env, stdout=log, stderr=subprocess.STDOUT))
+        yield procs
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+def test_status_start_watch_abort_on_live_nodes(tmp_path):
+    """
+    Check the operator's commands on the real nodes: idle, start, watch, abort, refused.
+
+    Broken on purpose once: with watch printing '\\r' lines when piped, the line count
+    failed; with start's refusal returning 0, the last check failed.
+    """
+    env = _env(tmp_path, next_domain_id())
+    with live_nodes(tmp_path, env, FAR):
+        r = ctl(env, 'status', '--timeout', '30')
+        assert r.returncode == 0 and r.stdout.startswith('idle'), r.stderr
+        r = ctl(env, 'start', '--timeout', '30')
+        assert r.returncode == 0 and r.stdout.strip() == 'docking/start: ok, stage1', r.stderr
+        r = ctl(env, 'watch', '--count', '3', '--rate', '20', '--timeout', '30')
+        lines = r.stdout.splitlines()
+        assert r.returncode == 0 and len(lines) == 3 and '\r' not in r.stdout, r.stderr
+        for ln in lines:
+            assert ' stage1 ' in ln and ' range ' in ln and ' alpha_1 ' in ln and 'n/a' not in ln
+        r = ctl(env, 'abort', '--timeout', '30')
+        assert r.returncode == 0 and r.stdout.strip() == 'docking/abort: ok, aborted'
+        r = ctl(env, 'status', '--timeout', '30')
+        assert r.stdout.startswith('aborted') and 'docking/abort called' in r.stdout
+        r = ctl(env, 'start', '--timeout', '30')
+        assert r.returncode == 1 and r.stderr.strip() == \
+            'error: docking/start refused: not idle: aborted'
+
+
+def test_watch_refreshes_in_place_on_a_terminal(tmp_path):
+    """Check watch on a terminal: each update rewrites the line ('\\r', clear), one newline."""
+    env = _env(tmp_path, next_domain_id())
+    with live_nodes(tmp_path, env, FAR):
+        assert ctl(env, 'start', '--timeout', '30').returncode == 0
+        master, slave = pty.openpty()
+        try:
+            p = subprocess.Popen(_ctl_command() + ['watch', '--count', '3', '--rate', '20',
+                                                   '--timeout', '30'],
+                                 stdout=slave, stderr=subprocess.PIPE, env=env, cwd=ROOT)
+            os.close(slave)
+            out = b''
+            while True:
+                try:
+                    chunk = os.read(master, 4096)
+                except OSError:  # the terminal closed: watch has exited
+                    break
+                if not chunk:
+                    break
+                out += chunk
+            assert p.wait(timeout=60) == 0, p.stderr.read()
+        finally:
+            os.close(master)
+        text = out.decode()
+        assert text.count('\r\x1b[K') == 3 and text.count('\n') == 1, repr(text)
+
+
+def test_no_node_is_one_line_and_exit_1(tmp_path):
+    """Check every command on a graph without a controller: one 'error:' line, exit 1."""
+    env = _env(tmp_path, next_domain_id())
+    for cmd in ('status', 'start', 'abort', 'watch'):
+        r = ctl(env, cmd, '--timeout', '0.5')
+        assert r.returncode == 1, (cmd, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith('error: ') and \
+            'is it running?' in lines[0] and 'Traceback' not in r.stderr, (cmd, r.stderr)
+    r = ctl(env, 'status', '--timeout', '0')
+    assert r.returncode == 2 and r.stderr.startswith('error: --timeout')
