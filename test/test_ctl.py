@@ -65,10 +65,10 @@ def live_nodes(tmp_path, env, sets):
 
 
 def test_status_start_watch_abort_on_live_nodes(tmp_path):
-    """
+    r"""
     Check the operator's commands on the real nodes: idle, start, watch, abort, refused.
 
-    Broken on purpose once: with watch printing '\\r' lines when piped, the line count
+    Broken on purpose once: with watch printing '\r' lines when piped, the line count
     failed; with start's refusal returning 0, the last check failed.
     """
     env = _env(tmp_path, next_domain_id())
@@ -92,7 +92,7 @@ def test_status_start_watch_abort_on_live_nodes(tmp_path):
 
 
 def test_watch_refreshes_in_place_on_a_terminal(tmp_path):
-    """Check watch on a terminal: each update rewrites the line ('\\r', clear), one newline."""
+    r"""Check watch on a terminal: each update rewrites the line ('\r', clear), one newline."""
     env = _env(tmp_path, next_domain_id())
     with live_nodes(tmp_path, env, FAR):
         assert ctl(env, 'start', '--timeout', '30').returncode == 0

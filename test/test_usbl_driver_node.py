@@ -427,7 +427,8 @@ def test_console_script_with_bad_params_file_exits_2_with_one_line(tmp_path):
 
 
 def test_setup_declares_the_console_script():
-    assert "'usbl_driver = auv_docking.nodes.usbl_driver:main'" in (ROOT / 'setup.py').read_text()
+    # through nodes/main.py, which answers --help before importing the node
+    assert "'usbl_driver = auv_docking.nodes.main:usbl_driver'" in (ROOT / 'setup.py').read_text()
 
 
 def test_example_config_is_valid_and_a_missing_port_is_reported(tmp_path):

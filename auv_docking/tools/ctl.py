@@ -98,8 +98,8 @@ def watch_line(stage: str, fault: str, errors: dict, t: float, tau) -> str:
     """Return one update of watch: stage, range, l_x, l_y, alpha_1, commands, faults."""
     e = errors
     a1 = e.get('alpha_1')
-    cmd = '/'.join(_num(e.get(k), '{:.0f}').strip() for k in ('tau_u_cmd', 'tau_v_cmd',
-                                                               'tau_w_cmd'))
+    cmd = '/'.join(_num(e.get(k), '{:.0f}').strip()
+                   for k in ('tau_u_cmd', 'tau_v_cmd', 'tau_w_cmd'))
     applied = '/'.join(f'{x:.0f}' for x in tau) if tau is not None else 'n/a'
     return (f't {_num(t)} s  {stage:<8} range {_num(e.get("range"))} m  '
             f'l_x {_num(e.get("l_x"))} m  l_y {_num(e.get("l_y"))} m  '
