@@ -50,7 +50,8 @@ def test_help_exits_0_fast_without_starting_ros(tmp_path, name):
     for f in fields(info.options):
         assert f'\n  {f.name} (' in out
     for pname, _, f in flat_items(Scenario()):
-        assert f'\n  {pname} (' in out
+        declared = pname in info.reads or pname.partition('.')[0] in info.reads
+        assert (f'\n  {pname} (' in out) == declared, pname
     # units, ranges and defaults come from the descriptors' metadata
     if name == 'docking_controller':
         assert '\n  stage1.V_d (double [m/s], default 1; range (0.0, inf])' in out
@@ -102,6 +103,12 @@ def test_help_table_is_what_the_node_creates(name):
         info = NODES[name]
         want = {kind: {p.name: p.type for p in info.ports if p.kind == kind}
                 for kind in ('pub', 'sub', 'srv')}
+        # the parameters in the help are those the node declares (and ROS's own)
+        shown = {f.name for f in fields(info.options)} | {
+            p for p, _, _ in flat_items(Scenario())
+            if p in info.reads or p.partition('.')[0] in info.reads}
+        assert set(node._parameters) - {'use_sim_time', 'start_type_description_service'} \
+            == shown
         got = {'pub': _ours(node.get_publisher_names_and_types_by_node(name, '/'), name),
                'sub': _ours(node.get_subscriber_names_and_types_by_node(name, '/'), name),
                'srv': _ours(node.get_service_names_and_types_by_node(name, '/'), name)}

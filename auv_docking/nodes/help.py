@@ -95,11 +95,10 @@ def help_text(info, prog: str, doc: str) -> str:
                    '-p NAME:=VALUE):')
         out += [_param_line(f.name, f.default, f) for f in fields(opts)]
         out.append('')
-    sections = info.sections
-    out.append('scenario parameters (read-only; a params file block `/**:`, as '
-               'config/paper.yaml):')
+    out.append('scenario parameters it reads (read-only; a params file block `/**:`, as '
+               'config/paper.yaml; the others there are checked, not declared):')
     for name, default, f in flat_items(Scenario()):
-        if sections is None or name.split('.')[0] in sections:
+        if name in info.reads or name.partition('.')[0] in info.reads:
             out.append(_param_line(name, default, f))
     out += ['', 'A bad parameter is a one-line error and exit code 2. '
             'Ctrl-C or SIGTERM stops the node cleanly.']

@@ -8,14 +8,15 @@ really create, so it cannot drift from them.
 from typing import NamedTuple
 
 from .help import Port
-from .options import ControllerOptions, PlantOptions, UsblDriverOptions, UsblSimOptions
+from .options import (CONTROLLER_READS, ControllerOptions, DRIVER_READS, PLANT_READS,
+                      PlantOptions, USBL_SIM_READS, UsblDriverOptions, UsblSimOptions)
 
 
 class NodeInfo(NamedTuple):
     """A node's interface: its own parameter dataclass, scenario sections, ports."""
 
     options: type
-    sections: tuple | None  # scenario sections declared (None: all of them)
+    reads: tuple  # scenario sections ('vehicle') or parameters ('safety.frame_id') declared
     ports: tuple
 
 
@@ -24,9 +25,9 @@ _DIAG = Port('pub', '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
              'health: counters per reason, link state, stage')
 
 NODES = {
-    'docking_controller': NodeInfo(ControllerOptions, None, (
+    'docking_controller': NodeInfo(ControllerOptions, CONTROLLER_READS, (
         Port('pub', 'cmd/wrench', 'geometry_msgs/msg/WrenchStamped',
-             'force.x = tau_u, force.y = tau_v [N], torque.z = tau_omega [N m], base_link'),
+             'force.x = tau_u, force.y = tau_v [N], torque.z = tau_omega [N m], in safety.frame_id'),
         Port('pub', 'docking/state', 'diagnostic_msgs/msg/DiagnosticStatus',
              'latched: message = stage; values reason, fault, t_start, t_switch, t_dock'),
         Port('pub', 'docking/errors', 'sensor_msgs/msg/JointState',
@@ -48,7 +49,7 @@ NODES = {
         Port('srv', 'docking/abort', 'std_srvs/srv/Trigger',
              'stop commanding (one zero wrench), state aborted'),
     )),
-    'plant_simulator': NodeInfo(PlantOptions, None, (
+    'plant_simulator': NodeInfo(PlantOptions, PLANT_READS, (
         Port('pub', 'sim/odom', 'nav_msgs/msg/Odometry', 'ground truth pose and velocity'),
         Port('pub', 'nav/twist', 'geometry_msgs/msg/TwistStamped',
              'measured body velocity (Section 4 noise when enabled)'),
@@ -58,7 +59,7 @@ NODES = {
         Port('sub', 'docking/state', 'diagnostic_msgs/msg/DiagnosticStatus',
              'runs while docking is active, stops at docked/aborted'),
     )),
-    'usbl_simulator': NodeInfo(UsblSimOptions, None, (
+    'usbl_simulator': NodeInfo(UsblSimOptions, USBL_SIM_READS, (
         Port('pub', 'usbl/left', _FIX, 'simulated fix of the left transponder, base_link'),
         Port('pub', 'usbl/right', _FIX, 'simulated fix of the right transponder'),
         Port('pub', 'sim/usbl_ready', 'std_msgs/msg/Header',
@@ -66,7 +67,7 @@ NODES = {
         _DIAG,
         Port('sub', 'sim/odom', 'nav_msgs/msg/Odometry', 'ground truth from the plant'),
     )),
-    'usbl_driver': NodeInfo(UsblDriverOptions, None, (
+    'usbl_driver': NodeInfo(UsblDriverOptions, DRIVER_READS, (
         Port('pub', 'usbl/left', _FIX, 'fix of the left transponder, base_link (FLU), stamp '
                                        '= acoustic measurement time'),
         Port('pub', 'usbl/right', _FIX, 'fix of the right transponder'),
