@@ -237,8 +237,9 @@ class DockingController(Node):
 
 
 def main(args=None):
-    """Run docking_controller."""
-    return run_node(DockingController, args)
+    """Run docking_controller, or print its --help (nodes/main.py) without starting ROS."""
+    from .main import run_or_help
+    return run_or_help('docking_controller', lambda: run_node(DockingController, args), args)
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -27,7 +27,8 @@ _DIAG = Port('pub', '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
 NODES = {
     'docking_controller': NodeInfo(ControllerOptions, CONTROLLER_READS, (
         Port('pub', 'cmd/wrench', 'geometry_msgs/msg/WrenchStamped',
-             'force.x = tau_u, force.y = tau_v [N], torque.z = tau_omega [N m], in safety.frame_id'),
+             'force.x = tau_u, force.y = tau_v [N], torque.z = tau_omega [N m], in '
+             'safety.frame_id'),
         Port('pub', 'docking/state', 'diagnostic_msgs/msg/DiagnosticStatus',
              'latched: message = stage; values reason, fault, t_start, t_switch, t_dock'),
         Port('pub', 'docking/errors', 'sensor_msgs/msg/JointState',

@@ -4,7 +4,7 @@ The nodes' console scripts: `--help` is answered before the node module is impor
 A node module imports rclpy, the message packages and (through the core) numba, which
 takes seconds on a loaded machine; the help needs none of it. The docstring is read
 from the module's source, the rest from nodes/interfaces.py. Without --help the node's
-own main() runs (ros/run.run_node, which also answers --help under `python -m`).
+own main() runs (which answers --help too, for `python -m auv_docking.nodes.<name>`).
 """
 
 import ast
@@ -20,14 +20,20 @@ def node_doc(name: str) -> str:
     return ast.get_docstring(ast.parse(Path(spec.origin).read_text())) or ''
 
 
+def run_or_help(name: str, run, args=None):
+    """Print the --help of node name if asked (return 0), else return run()."""
+    from .help import help_text, wants_help
+    if wants_help(sys.argv[1:] if args is None else args):
+        from .interfaces import NODES
+        sys.stdout.write(help_text(NODES[name], name, node_doc(name)))
+        return 0
+    return run()
+
+
 def _entry(name: str):
     def main(args=None):
-        from .help import help_text, wants_help
-        if wants_help(sys.argv[1:] if args is None else args):
-            from .interfaces import NODES
-            sys.stdout.write(help_text(NODES[name], name, node_doc(name)))
-            return 0
-        return importlib.import_module(f'{__package__}.{name}').main(args)
+        return run_or_help(name, lambda: importlib.import_module(
+            f'{__package__}.{name}').main(args), args)
     main.__name__ = name
     main.__doc__ = f'Run {name} (or print its --help).'
     return main

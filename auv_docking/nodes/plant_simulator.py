@@ -166,8 +166,9 @@ class PlantSimulator(Node):
 
 
 def main(args=None):
-    """Run plant_simulator."""
-    return run_node(PlantSimulator, args)
+    """Run plant_simulator, or print its --help (nodes/main.py) without starting ROS."""
+    from .main import run_or_help
+    return run_or_help('plant_simulator', lambda: run_node(PlantSimulator, args), args)
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -252,8 +252,9 @@ class UsblDriver(Node):
 
 
 def main(args=None):
-    """Run usbl_driver."""
-    return run_node(UsblDriver, args)
+    """Run usbl_driver, or print its --help (nodes/main.py) without starting ROS."""
+    from .main import run_or_help
+    return run_or_help('usbl_driver', lambda: run_node(UsblDriver, args), args)
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -63,8 +63,9 @@ class UsblSimulator(Node):
 
 
 def main(args=None):
-    """Run usbl_simulator."""
-    return run_node(UsblSimulator, args)
+    """Run usbl_simulator, or print its --help (nodes/main.py) without starting ROS."""
+    from .main import run_or_help
+    return run_or_help('usbl_simulator', lambda: run_node(UsblSimulator, args), args)
 
 
 if __name__ == '__main__':  # pragma: no cover
