@@ -20,7 +20,7 @@ import os
 import sys
 import time
 
-from .common import HelpFormatter
+from .options import HelpFormatter
 
 END_STAGES = ('docked', 'aborted', 'declined')
 IDLE_STAGES = ('idle',) + END_STAGES  # no step, no docking/errors
