@@ -25,9 +25,3 @@ def message_class(type_name: str):
     except (ImportError, AttributeError):
         raise ValueError(f'unknown message type {type_name!r} (package not installed?)') \
             from None
-
-
-def type_name_of(cls) -> str:
-    """Return 'pkg/msg/Name' of an rclpy message class."""
-    pkg = cls.__module__.split('.')[0]
-    return f'{pkg}/msg/{cls.__name__}'
