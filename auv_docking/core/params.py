@@ -280,10 +280,10 @@ def check_value(name: str, f, value):
     return value
 
 
-def build_options(cls, values: Mapping[str, Any], prefix: str = ''):
+def build_options(cls, values: Mapping[str, Any]):
     """Return dataclass cls (node options) from {field: value}, each value checked."""
     fs = {f.name: f for f in fields(cls)}
-    return cls(**{k: check_value(prefix + k, fs[k], v) for k, v in values.items()})
+    return cls(**{k: check_value(k, fs[k], v) for k, v in values.items()})
 
 
 def _coerce(name: str, f, value):

@@ -82,12 +82,12 @@ def _undeclared(name, default, value):
     return value
 
 
-def declare_scenario(node, extra=None, extra_prefix: str = '', reads=tuple(SECTIONS)):
+def declare_scenario(node, options, reads=tuple(SECTIONS)):
     """
-    Declare the scenario parameters in `reads` (and the options dataclass `extra`).
+    Declare the scenario parameters in `reads` and the node's options dataclass.
 
     reads: section names ('vehicle') or single parameters ('safety.frame_id'). Returns
-    (Scenario, extra instance or None), the Scenario built from every scenario override
+    (Scenario, options instance), the Scenario built from every scenario override
     given, declared or not. Unknown overrides are errors.
     """
     given = parameter_overrides(node)
@@ -98,15 +98,9 @@ def declare_scenario(node, extra=None, extra_prefix: str = '', reads=tuple(SECTI
             flat[name] = _declare(node, name, default, f, given)
         elif name in given:
             flat[name] = _undeclared(name, default, given[name])
-    extra_obj = None
-    if extra is not None:
-        values = {}
-        for f in fields(extra):
-            name = extra_prefix + f.name
-            values[f.name] = _declare(node, name, f.default, f, given)
-            known.add(name)
-        extra_obj = build_options(extra, values, extra_prefix)
+    values = {f.name: _declare(node, f.name, f.default, f, given) for f in fields(options)}
+    known.update(values)
     for name in given:
         if name not in known and not name.startswith(ROS_BUILTIN_PREFIXES):
             raise ParameterError(f'unknown parameter {name!r} for node {node.get_name()!r}')
-    return scenario_from_flat(flat), extra_obj
+    return scenario_from_flat(flat), build_options(options, values)
