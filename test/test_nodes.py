@@ -328,3 +328,30 @@ def test_graph_runs_in_another_body_frame():
     s = load_scenario('paper.yaml', ['safety.frame_id=auv1/base_link', 'sim.t_max=3.0'])
     summ = run_scenario(s, domain_id=next_domain_id())
     assert summ['stage'] == 'stage1' and summ['steps'] >= 295, summ
+
+
+CONFIGS = sorted((Path(__file__).resolve().parent.parent / 'config').glob('*.yaml'))
+
+
+@pytest.mark.parametrize('cfg', CONFIGS, ids=lambda p: p.name)
+def test_every_config_starts_every_node(cfg):
+    """
+    Check each file in config/ is taken by every node, with its values.
+
+    Broken on purpose once (the driver example's frame_id left in the usbl_driver
+    block): the driver refused it as an unknown parameter.
+    """
+    from auv_docking.core.params import scenario_from_nested
+    import yaml
+    data = yaml.safe_load(cfg.read_text())
+    with ros_graph() as (ctx, add):
+        for name, (cls, _, _) in sorted(NODES.items()):
+            tree = {}  # the scenario sections of the /** block, then of the node's own
+            for block in ('/**', name):
+                for key, v in data.get(block, {}).get('ros__parameters', {}).items():
+                    if isinstance(v, dict):
+                        tree.setdefault(key, {}).update(v)
+            args = ['--ros-args', '--params-file', str(cfg)]
+            args += [a for p in DRIVER_LINK for a in ('-p', p)] if name == 'usbl_driver' else []
+            node = add(cls(context=ctx, cli_args=args))
+            assert node.scenario == scenario_from_nested(tree), name
