@@ -11,9 +11,9 @@ what rclpy would have put on the wire.
 from auv_docking.bags.msgtypes import typestore
 from auv_docking.bags.qosmap import bag_qos
 from auv_docking.core import controller
-from auv_docking.core.simulate import rk4_plant
 from auv_docking.core.supervisor import ACTIVE
 from auv_docking.core.usbl import measure
+from auv_docking.core.vehicle import rk4_plant
 from auv_docking.ros import convert, qos
 import numpy as np
 from rclpy.serialization import serialize_message

@@ -1,9 +1,12 @@
 """The campaign tool: batch kernel against simulate(), seeded statistics, the CLI."""
 
+import ast
 import json
 import math
+from pathlib import Path
 
 from auv_docking.config import load_scenario
+from auv_docking.core import batch
 from auv_docking.core.batch import simulate_batch
 from auv_docking.core.campaign import run_campaign, sample_starts, summarize
 from auv_docking.core.jit import CODES
@@ -11,6 +14,8 @@ from auv_docking.core.simulate import simulate
 from auv_docking.tools import montecarlo
 import numpy as np
 import pytest
+
+CORE = Path(__file__).resolve().parent.parent / 'auv_docking' / 'core'
 
 
 def _x0(s):
@@ -34,10 +39,36 @@ def test_batch_matches_simulate(cfg, sets):
     for key, ref in (('t_switch', r.t_switch), ('t_dock', r.t_dock)):
         if ref is None:
             assert math.isnan(b[key][0])
-        else:
-            assert b[key][0] == pytest.approx(ref, abs=1e-6)
-    assert b['t_end'][0] == pytest.approx(r.log[-1, 0], abs=1e-6)
-    np.testing.assert_allclose(b['final'][0], r.log[-1, 1:7], atol=1e-6)
+        else:  # one source (core.loop.run); compiled libm calls differ in the last bit
+            assert b[key][0] == pytest.approx(ref, abs=1e-9)
+    assert b['t_end'][0] == pytest.approx(r.log[-1, 0], abs=1e-9)
+    np.testing.assert_allclose(b['final'][0], r.log[-1, 1:7], atol=1e-9)
+
+
+def _core_imports(name, seen):
+    """Add to seen the core modules that core/<name>.py imports, transitively."""
+    seen.add(name)
+    tree = ast.parse((CORE / f'{name}.py').read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            names = [node.module] if node.module else [a.name for a in node.names]
+            for m in names:
+                if m not in seen:
+                    _core_imports(m, seen)
+    return seen
+
+
+def test_kernel_cache_key_covers_its_sources():
+    """
+    Check batch.SOURCES (the numba cache key) lists every module the kernel is built from.
+
+    numba checks the kernel's own file only; a core module compiled into it but missing
+    from SOURCES would leave the cache folder unchanged when it is edited, and the
+    campaigns would silently run the old compiled code. Broken on purpose once (removing
+    'supervisor' from SOURCES): this test failed.
+    """
+    need = _core_imports('loop', set()) | {'batch'}
+    assert need <= set(batch.SOURCES), sorted(need - set(batch.SOURCES))
 
 
 def test_starts_uniform_in_area_and_seeded():

@@ -21,8 +21,7 @@ from .cdr import DOUBLES, stamped_values
 from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
 from ..core.runtime import ControllerRuntime
-from ..core.simulate import STAGE_CODE
-from ..core.supervisor import ACTIVE, start
+from ..core.supervisor import ACTIVE, STAGE_CODE, start
 
 #: what evaluation reads: role -> (topic name, type)
 INPUTS = {'left': ('usbl/left', 'geometry_msgs/msg/PointStamped'),

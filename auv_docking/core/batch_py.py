@@ -14,11 +14,8 @@ import math
 import numpy as np
 
 from .params import Scenario
-from .simulate import COL, simulate, STAGE_CODE
-from .supervisor import Stage
-
-EVENTS = ('t_handover', 't_switch', 't_dock', 't_end', 'stage', 'crossings',
-          'crossing_stage')
+from .simulate import COL, simulate
+from .supervisor import crosses, EVENTS, HOMING, STAGE_CODE
 
 
 def needs_python_engine(s: Scenario) -> bool:
@@ -28,17 +25,8 @@ def needs_python_engine(s: Scenario) -> bool:
 
 def crossings(x, y, s: Scenario):
     """Return (number of crossings of the baseline t_l-t_r, index of the first or -1)."""
-    (ax, ay), (bx, by) = s.station.t_l, s.station.t_r
-    ex, ey = bx - ax, by - ay
-    d = ex * (y - ay) - ey * (x - ax)
-    k = np.nonzero((d[:-1] > 0.0) != (d[1:] > 0.0))[0]
-    hits = []
-    for i in k:
-        r = d[i] / (d[i] - d[i + 1])
-        qx, qy = x[i] + r * (x[i + 1] - x[i]), y[i] + r * (y[i + 1] - y[i])
-        f = ((qx - ax) * ex + (qy - ay) * ey) / (ex * ex + ey * ey)
-        if 0.0 <= f <= 1.0:
-            hits.append(i)
+    hits = [i for i in range(len(x) - 1)
+            if crosses((x[i], y[i]), (x[i + 1], y[i + 1]), s.station)]
     return len(hits), (hits[0] if hits else -1)
 
 
@@ -55,7 +43,7 @@ def run_one(args):
     x, y = log[:, COL['x']], log[:, COL['y']]
     n_cross, k = crossings(x, y, s)
     stage = log[:, COL['stage']]
-    homing = np.nonzero(stage == STAGE_CODE[Stage.HOMING])[0]
+    homing = np.nonzero(stage == HOMING)[0]
     t_handover = log[homing[-1] + 1, COL['t']] if len(homing) and homing[-1] + 1 < len(log) \
         else None
     ev = [t_handover, r.t_switch, r.t_dock, log[-1, COL['t']], STAGE_CODE[r.final_stage],

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from . import supervisor as sup
 from .batch import simulate_batch
 from .batch_py import needs_python_engine, simulate_runs
 from .params import Scenario
@@ -76,8 +77,8 @@ def classify(res: dict) -> np.ndarray:
     """Return the outcome code of each run from the batch results."""
     out = np.full(res['stage'].shape, NEVER_SWITCHED)
     out[np.isfinite(res['t_switch'])] = NOT_DOCKED
-    out[res['stage'] == 3] = DOCKED
-    fault = (res['stage'] == 5) | ~np.all(np.isfinite(res['final']), axis=1)
+    out[res['stage'] == sup.DOCKED] = DOCKED
+    fault = (res['stage'] == sup.FAULT) | ~np.all(np.isfinite(res['final']), axis=1)
     out[fault] = FAULT
     return out
 

@@ -100,9 +100,11 @@ def advance_homing(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     settling = t - (cs.sup.t_start or 0.0) < s.approach.side_settle
     if cs.side == 0.0:  # the first fix
         cs = replace(cs, l_y_bar=abs(distances(m.t_l, m.t_r)[1]))
-    if cs.side == 0.0 or settling:
-        cs = replace(cs, side=approach.choose_side(m.t_l, m.t_r))
-    if not settling and approach.hand_over(cs.l_x_bar, cs.l_y_bar, s.approach):
+    side, due = sup.homing_step(cs.side, settling, m.t_l, m.t_r, cs.l_x_bar, cs.l_y_bar,
+                                s.approach)
+    if side != cs.side:
+        cs = replace(cs, side=side)
+    if due:
         why = (f'l_x_bar {cs.l_x_bar:.2f} m >= staging_distance '
                f'{s.approach.staging_distance} m, l_y_bar {cs.l_y_bar:.2f} m <= '
                f'handover_lateral {s.approach.handover_lateral} m')

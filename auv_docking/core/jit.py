@@ -4,9 +4,11 @@ Compile the core's law source with numba, and pass parameters to compiled code.
 `jitable` marks a pure function (math, tuples, NamedTuples only) that stays an ordinary
 Python function when called from Python, so `simulate` and the ROS node run exactly the
 source as written, and is compiled into any numba kernel that calls it (the batch
-simulator of `core.batch`). Compiled code cannot take frozen dataclasses: `as_tuple`
-turns a Scenario into nested NamedTuples with the same attribute names, so the law
-functions read `g.K1` or `s.station.t_l` alike in both worlds.
+simulator of `core.batch`); `jitable(inline='always')` inlines it at numba IR level,
+where a call would copy the scenario tuple (core.batch). Compiled code cannot take
+frozen dataclasses: `as_tuple` turns a Scenario into nested NamedTuples with the same
+attribute names, so the law functions read `g.K1` or `s.station.t_l` alike in both
+worlds.
 """
 
 from collections import namedtuple
@@ -23,9 +25,9 @@ try:  # numba is needed for the batch simulator only
 except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
-    def jitable(fn):
-        """Return fn unchanged (numba is not installed)."""
-        return fn
+    def jitable(fn=None, **options):
+        """Return fn unchanged (numba is not installed); options as register_jitable's."""
+        return fn if fn is not None else (lambda f: f)
 
 from .params import Scenario, SECTIONS
 
@@ -51,7 +53,18 @@ def is_choice(value, literal: str) -> bool:
     return value == literal
 
 
+def buffer(n: int):
+    """Return a work vector of n zeros: a list in Python (fast to index), an array compiled."""
+    return [0.0] * n
+
+
 if HAVE_NUMBA:
+    import numpy as np
+
+    @overload(buffer)
+    def _buffer_compiled(n):
+        return lambda n: np.zeros(n)
+
     @overload(is_choice)
     def _is_choice_compiled(value, literal):
         # Compare a choice code with the code of a string literal, resolved at compile time.

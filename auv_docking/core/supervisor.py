@@ -1,8 +1,16 @@
-"""One-shot stage switching and stop (Sec. 1: no switching back), and safety states."""
+"""
+One-shot stage switching and stop (Sec. 1: no switching back), and safety states.
+
+The decisions themselves (`switch`, `homing_step`, `crosses`) are jitable, on integer
+stage codes: the same source runs in `step` and `controller.advance_homing`, in the
+continuous loop of core.loop and in the numba kernel compiled from it.
+"""
 
 from dataclasses import dataclass, replace
 from enum import Enum
 
+from .approach import choose_side, hand_over as hand_over_due
+from .jit import jitable
 from .params import Supervisor
 
 
@@ -19,6 +27,18 @@ class Stage(str, Enum):
 
 
 ACTIVE = (Stage.HOMING, Stage.STAGE1, Stage.STAGE2)
+
+# Stage codes: what compiled code, the simulators' logs and docking/state carry.
+IDLE, STAGE1, STAGE2, DOCKED, ABORTED, FAULT, HOMING = range(7)
+STAGE_CODE = {Stage.IDLE: IDLE, Stage.STAGE1: STAGE1, Stage.STAGE2: STAGE2,
+              Stage.DOCKED: DOCKED, Stage.ABORTED: ABORTED, Stage.FAULT: FAULT,
+              Stage.HOMING: HOMING}
+STAGE_OF = {code: stage for stage, code in STAGE_CODE.items()}
+
+# Per-run events of a campaign (core.batch, core.batch_py): times [s] (NaN where an
+# event did not happen), final stage code, baseline crossings, stage code at the first.
+EVENTS = ('t_handover', 't_switch', 't_dock', 't_end', 'stage', 'crossings',
+          'crossing_stage')
 
 
 @dataclass(frozen=True)
@@ -55,12 +75,57 @@ def abort(s: SupervisorState, t: float, why: str) -> SupervisorState:
     return replace(s, stage=Stage.ABORTED, reason=why)
 
 
+@jitable
+def switch(code: int, range_m: float, p: Supervisor) -> int:
+    """Return the stage code after the range to the dock [m]: one-shot switch, then stop."""
+    if code == STAGE1 and range_m <= p.switch_range:
+        code = STAGE2
+    if code == STAGE2 and range_m <= p.dock_range:
+        code = DOCKED
+    return code
+
+
+@jitable
+def threshold(code: int, p: Supervisor) -> float:
+    """Return the range [m] whose crossing ends the stage: switch_range, else dock_range."""
+    return p.switch_range if code == STAGE1 else p.dock_range
+
+
 def step(s: SupervisorState, range_m: float, t: float, p: Supervisor) -> SupervisorState:
-    """Advance the stage on the range to the dock [m]: one-shot switch, then stop."""
-    if s.stage == Stage.STAGE1 and range_m <= p.switch_range:
+    """Advance the stage on the range to the dock [m] (`switch`), with the reasons."""
+    code = switch(STAGE_CODE[s.stage], range_m, p)
+    if s.stage == Stage.STAGE1 and code != STAGE1:
         s = replace(s, stage=Stage.STAGE2, t_switch=t,
                     reason=f'range {range_m:.2f} m <= switch_range {p.switch_range} m')
-    if s.stage == Stage.STAGE2 and range_m <= p.dock_range:
+    if s.stage == Stage.STAGE2 and code == DOCKED:
         s = replace(s, stage=Stage.DOCKED, t_dock=t,
                     reason=f'range {range_m:.2f} m <= dock_range {p.dock_range} m')
     return s
+
+
+@jitable(inline='always')
+def homing_step(side: float, settling: bool, t_l, t_r, l_x_bar: float, l_y_bar: float, ap):
+    """
+    Return (side, hand over now?) of the homing leg (core.approach), fixes t_l, t_r [m].
+
+    The side follows the fixes from the first one while settling, then stays; the
+    hand-over is one-shot and never while settling.
+    """
+    if side == 0.0 or settling:
+        side = choose_side(t_l, t_r)
+    return side, not settling and hand_over_due(l_x_bar, l_y_bar, ap)
+
+
+@jitable(inline='always')
+def crosses(p0, p1, station) -> bool:
+    """Return whether the segment p0-p1 [m] crosses the transponder baseline t_l-t_r."""
+    (ax, ay), (bx, by) = station.t_l, station.t_r
+    ex, ey = bx - ax, by - ay
+    d0 = ex * (p0[1] - ay) - ey * (p0[0] - ax)
+    d1 = ex * (p1[1] - ay) - ey * (p1[0] - ax)
+    if (d0 > 0.0) == (d1 > 0.0):
+        return False
+    r = d0 / (d0 - d1)  # crossing point of the baseline's line, along p0-p1
+    qx, qy = p0[0] + r * (p1[0] - p0[0]), p0[1] + r * (p1[1] - p0[1])
+    f = ((qx - ax) * ex + (qy - ay) * ey) / (ex * ex + ey * ey)
+    return 0.0 <= f <= 1.0

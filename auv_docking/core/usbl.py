@@ -100,6 +100,7 @@ def noise_table(noise: Noise, t_max: float) -> np.ndarray:
     return rng.standard_normal((n, NOISE_COLS)) * std
 
 
+@jitable(inline='always')
 def noise_row(table: np.ndarray, t: float, rate_hz: float):
     """Return the noise sample held at time t [s] (zero-order hold at rate_hz)."""
     k = min(int(t * rate_hz + 1e-9), table.shape[0] - 1)

@@ -12,7 +12,7 @@ p_dot = R v + V_c (the paper's conclusion; zero by default).
 
 import math
 
-from .jit import jitable
+from .jit import buffer, jitable
 from .params import Vehicle
 
 
@@ -41,16 +41,6 @@ def phi_w(w: float):
     return (w, abs(w) * w)
 
 
-def damping_v(u: float, v: float, psi_v):
-    """Return phi_v^T psi_v = [surge, sway] damping force [N] for coefficients psi_v."""
-    return (psi_v[0] * u + psi_v[1] * abs(u) * u, psi_v[2] * v + psi_v[3] * abs(v) * v)
-
-
-def damping_w(w: float, psi_w) -> float:
-    """Return phi_w^T psi_w, the yaw damping torque [N m] for coefficients psi_w."""
-    return psi_w[0] * w + psi_w[1] * abs(w) * w
-
-
 @jitable
 def dynamics(x, tau, veh: Vehicle, current=(0.0, 0.0)):
     """
@@ -69,3 +59,46 @@ def dynamics(x, tau, veh: Vehicle, current=(0.0, 0.0)):
     v_dot = (-w * veh.M_u * u - dv + tau[1]) / veh.M_v
     w_dot = (-dw + tau[2]) / veh.J
     return (c * u - s * v + current[0], s * u + c * v + current[1], w, u_dot, v_dot, w_dot)
+
+
+@jitable(inline='always')
+def rk4(f, X, t: float, h: float, p, s, k1, w, out):
+    """
+    Write X after one classical RK4 step of h [s] into out and return it: the one RK4.
+
+    f(X, t, p, s, X_dot) writes the derivative of state X at t into X_dot (held inputs
+    p, parameters s); k1 = f at (X, t), already evaluated; w: four work vectors.
+    Vectors are lists in Python or arrays in compiled code (`jit.buffer`).
+    """
+    n = len(X)
+    hh = 0.5 * h
+    xt, k2, k3, k4 = w[0], w[1], w[2], w[3]
+    for i in range(n):
+        xt[i] = X[i] + hh * k1[i]
+    f(xt, t + hh, p, s, k2)
+    for i in range(n):
+        xt[i] = X[i] + hh * k2[i]
+    f(xt, t + hh, p, s, k3)
+    for i in range(n):
+        xt[i] = X[i] + h * k3[i]
+    f(xt, t + h, p, s, k4)
+    for i in range(n):
+        out[i] = X[i] + (((k2[i] + k3[i]) * 2.0 + k1[i]) + k4[i]) * (h / 6.0)
+    return out
+
+
+@jitable(inline='always')
+def plant_rates(x, t: float, p, veh: Vehicle, x_dot):
+    """Write the plant's x_dot into x_dot for the held p = (tau, current) (`rk4`'s f)."""
+    d = dynamics(x, p[0], veh, p[1])
+    for i in range(6):
+        x_dot[i] = d[i]
+
+
+def rk4_plant(x, tau, h: float, s, current):
+    """Return the plant state (a 6-tuple) after one RK4 step of h [s] with tau held."""
+    p = (tau, current)
+    k1 = buffer(6)
+    plant_rates(x, 0.0, p, s.vehicle, k1)
+    w = (buffer(6), buffer(6), buffer(6), buffer(6))
+    return tuple(rk4(plant_rates, x, 0.0, h, p, s.vehicle, k1, w, buffer(6)))

@@ -20,10 +20,9 @@ from visualization_msgs.msg import MarkerArray
 
 from .options import CONTROLLER_READS, ControllerOptions
 from ..core.runtime import ControllerRuntime, SAFE_WRENCH
-from ..core.simulate import STAGE_CODE
 from ..core.stage1 import alpha_1, Stage1Terms
 from ..core.stage2 import distances, Stage2Terms
-from ..core.supervisor import ACTIVE, Stage
+from ..core.supervisor import ACTIVE, Stage, STAGE_CODE
 from ..core.usbl import Measurement
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health

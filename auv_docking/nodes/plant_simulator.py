@@ -18,8 +18,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from .options import PLANT_READS, PlantOptions
-from ..core.simulate import rk4_plant
 from ..core.usbl import measure, noise_row, noise_table
+from ..core.vehicle import rk4_plant
 from ..ros import convert, qos
 from ..ros.diagnostics import Health
 from ..ros.params import declare_scenario

@@ -13,7 +13,8 @@ import math
 import time
 
 from auv_docking.config import load_scenario
-from auv_docking.core.simulate import rk4_plant, simulate
+from auv_docking.core.simulate import simulate
+from auv_docking.core.vehicle import rk4_plant
 
 
 def best_of(fn, n):

@@ -1,0 +1,251 @@
+"""
+The paper's continuous closed loop, written once for `simulate()` and the batch kernel.
+
+`simulate()` runs it as Python; the kernel of core.batch is this source compiled.
+
+The law is evaluated inside every RK4 stage (`vehicle.rk4`) and the damping estimates,
+the actuation filter, the homing filters and the station observer are integrated with
+the plant, as in the paper. The switch and the stop are located inside the step
+(regula falsi on the step length, `locate`) to well below 1 ms; the homing hand-over
+happens on step boundaries. Vectors are lists in Python, arrays compiled (`jit.buffer`):
+the arithmetic and its order are the same, so both give the same numbers.
+
+Augmented state X (NX numbers), with the offset of each part:
+    PLANT    x = [p_x, p_y, psi, u, v, w] (core.vehicle)          6
+    PSI_V    psi_hat_v, stage-2 estimates of psi_v                 4
+    PSI_W    psi_hat_w                                             2
+    FILTER   actuation filter state y [N, N, N m]                  3
+    L_X_BAR  homing's low-passed l_x [m] (core.approach)           1
+    L_Y_BAR  homing's low-passed |l_y| [m]                         1
+    OBS      station observer c_x, c_y [m], b [rad] (core.observer) 3
+A part that is off (no filter, no observer, not homing) keeps its value.
+"""
+
+import math
+
+from .actuation import applied, filter_rate
+from .approach import homing_law, l_bar_rates
+from .jit import buffer, is_choice, jitable
+from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
+from .stage1 import alpha_1, stage1_law
+from .stage2 import distances, profile_at, profile_duration, stage2_law
+from .supervisor import crosses, DOCKED, FAULT, HOMING, homing_step, STAGE1, STAGE2, switch, \
+    threshold
+from .usbl import baseline, dock_position, measure, noise_row, range_to_dock
+from .vehicle import dynamics, rk4
+
+PLANT, PSI_V, PSI_W, FILTER, L_X_BAR, L_Y_BAR, OBS, NX = 0, 6, 10, 12, 15, 16, 17, 20
+EVENT_TOL = 1e-5  # [s] event location tolerance
+NAN = math.nan
+
+# Columns of a logged row (one per step; `record`).
+COLS = ('t', 'x', 'y', 'psi', 'u', 'v', 'w', 'tau_u_cmd', 'tau_v_cmd', 'tau_w_cmd',
+        'tau_u', 'tau_v', 'tau_w', 'stage', 'range', 'l_x', 'l_y', 'alpha_1',
+        'z1', 'z2', 'z3x', 'z3y', 'z4', 'z6x', 'z6y', 'z7', 'z8x', 'z8y', 'z9', 'l_xd',
+        'psi_hat_Du', 'psi_hat_Duu', 'psi_hat_Dv', 'psi_hat_Dvv', 'psi_hat_Dw', 'psi_hat_Dww')
+COL = {name: i for i, name in enumerate(COLS)}
+C_TERMS = COL['z1']  # the 12 law terms z1 .. l_xd of `deriv`, NaN where not defined
+
+
+@jitable(inline='always')
+def sense(X, s, nz):
+    """Return (what the laws see, the raw measurement) at X with noise row nz."""
+    m = measure(X, s, nz)
+    if not observer_on(s.usbl):
+        return m, m
+    return estimate((X[OBS], X[OBS + 1], X[OBS + 2]), m, s.usbl, baseline(s.station)), m
+
+
+@jitable(inline='always')
+def range_of(X, m, s) -> float:
+    """Return the range [m] the supervisor decides on: true, or of the measurement m."""
+    if is_choice(s.supervisor.range_source, 'true'):
+        d = dock_position(s.station)
+        return math.hypot(X[0] - d[0], X[1] - d[1])
+    return range_to_dock(m.t_l, m.t_r)
+
+
+@jitable(inline='always')
+def _stage1_terms(a):
+    """Return the 12 logged terms of Stage1Terms a (z1, z2, z3, z4; NaN for stage 2's)."""
+    return (a.z1, a.z2, a.z3[0], a.z3[1], a.z4, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
+
+
+@jitable
+def deriv(X, t: float, p, s, out):
+    """
+    Write X_dot into out; return (tau_cmd, tau, measurement, law terms) (`rk4`'s f).
+
+    p = (stage code, homing side, stage-2 profile (l0, t0, T), noise row): held over
+    the step. The terms are z1, z2, z3, z4, z6, z7, z8, z9, l_xd (12 numbers, NaN
+    where the stage has none).
+    """
+    stage, side, prof, nz = p
+    m, m_raw = sense(X, s, nz)
+    for i in range(NX):
+        out[i] = 0.0
+    if observer_on(s.usbl):
+        out[OBS], out[OBS + 1], out[OBS + 2] = observer_rates(
+            (X[OBS], X[OBS + 1], X[OBS + 2]), m_raw, t, s.usbl)
+    tau_cmd = (0.0, 0.0, 0.0)
+    z = (NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
+    if stage == STAGE1:
+        a = stage1_law(m.t_l, m.t_r, m.u, m.v, m.w, s.stage1, s.vehicle)
+        tau_cmd, z = (a.tau_u, 0.0, a.tau_w), _stage1_terms(a)
+    elif stage == HOMING:
+        a = homing_law(m.t_l, m.t_r, m.u, m.v, m.w, side, s.stage1, s.vehicle, s.approach)
+        tau_cmd, z = (a.tau_u, 0.0, a.tau_w), _stage1_terms(a)
+        out[L_X_BAR], out[L_Y_BAR] = l_bar_rates(m.t_l, m.t_r, X[L_X_BAR], X[L_Y_BAR],
+                                                 s.approach)
+    elif stage == STAGE2:
+        l_d = profile_at(prof[0], prof[1], prof[2], t)
+        b = stage2_law(m.t_l, m.t_r, m.u, m.v, m.w, X[PSI_V:PSI_V + 4], X[PSI_W:PSI_W + 2],
+                       l_d, s.stage2, s.vehicle)
+        tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
+        out[PSI_V], out[PSI_V + 1], out[PSI_V + 2], out[PSI_V + 3] = b.psi_hat_v_dot
+        out[PSI_W], out[PSI_W + 1] = b.psi_hat_w_dot
+        z = (NAN, NAN, NAN, NAN, NAN, b.z6[0], b.z6[1], b.z7, b.z8[0], b.z8[1], b.z9, l_d[0])
+    filtering = stage == STAGE2 and s.actuation.filter_cutoff > 0.0
+    y = (X[FILTER], X[FILTER + 1], X[FILTER + 2])
+    tau = applied(tau_cmd, y, filtering, s.actuation)
+    out[0], out[1], out[2], out[3], out[4], out[5] = dynamics(
+        X, tau, s.vehicle, (s.current.x, s.current.y))
+    if filtering:
+        out[FILTER], out[FILTER + 1], out[FILTER + 2] = filter_rate(tau_cmd, y, s.actuation)
+    return tau_cmd, tau, m, z
+
+
+@jitable
+def locate(X, t: float, h: float, p, s, k1, thr: float, w):
+    """Return (h*, X(t + h*)) where the range crosses thr [m] inside the step of h [s]."""
+    a, fa = 0.0, range_of(X, sense(X, s, p[3])[0], s) - thr
+    b = h
+    Xb = rk4(deriv, X, t, b, p, s, k1, w, buffer(NX))
+    fb = range_of(Xb, sense(Xb, s, p[3])[0], s) - thr
+    for _ in range(60):
+        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
+        Xc = rk4(deriv, X, t, c, p, s, k1, w, buffer(NX))
+        fc = range_of(Xc, sense(Xc, s, p[3])[0], s) - thr
+        if fc > 0.0:
+            a, fa = c, fc
+        else:
+            b, fb, Xb = c, fc, Xc
+        if b - a < EVENT_TOL:
+            break
+    return b, Xb
+
+
+@jitable(inline='always')
+def record(row, t: float, X, tau_cmd, tau, stage: int, rng: float, m, z):
+    """Write one history row (columns COLS) of the step at t [s]."""
+    row[0] = t
+    for i in range(6):
+        row[1 + i] = X[i]
+    row[7], row[8], row[9] = tau_cmd
+    row[10], row[11], row[12] = tau
+    row[13], row[14] = stage, rng
+    row[15], row[16] = distances(m.t_l, m.t_r)
+    row[17] = alpha_1(m.t_l, m.t_r)
+    for i in range(12):
+        row[C_TERMS + i] = z[i]
+    for i in range(6):
+        row[C_TERMS + 12 + i] = X[PSI_V + i]
+
+
+@jitable
+def initial_state(x0, s, nz):
+    """Return X at t = 0 from plant state x0 (estimates offset as in Section 4)."""
+    X = buffer(NX)
+    for i in range(6):
+        X[i] = x0[i]
+    k_psi = 1.0 + s.stage2.psi_offset  # stage2.initial_estimates
+    veh = s.vehicle
+    X[PSI_V], X[PSI_V + 1], X[PSI_V + 2], X[PSI_V + 3] = (
+        k_psi * veh.D_u, k_psi * veh.D_uu, k_psi * veh.D_v, k_psi * veh.D_vv)
+    X[PSI_W], X[PSI_W + 1] = k_psi * veh.D_w, k_psi * veh.D_ww
+    m0 = measure(X, s, nz)
+    X[L_Y_BAR] = abs(distances(m0.t_l, m0.t_r)[1])  # l_y_bar(0): the first fix
+    X[OBS], X[OBS + 1], X[OBS + 2] = from_fixes(m0.t_l, m0.t_r)
+    return X
+
+
+@jitable
+def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
+    """
+    Simulate one run from plant state x0 (6) with noise table `table` (usbl.noise_table).
+
+    Writes traj[j] = (x, y) every rec_every steps, events (supervisor.EVENTS: NaN where
+    an event did not happen), final = plant state at the end, and, when log has rows,
+    one row per step (COLS); returns the number of steps logged.
+    """
+    rate, dt, t_max = s.noise.rate_hz, s.sim.dt, s.sim.t_max
+    X = initial_state(x0, s, noise_row(table, 0.0, rate))
+    stage = HOMING if is_choice(s.approach.mode, 'anywhere') else STAGE1
+    side, prof = 0.0, (0.0, 0.0, 1.0)
+    t_hand, t_switch, t_dock = NAN, NAN, NAN
+    t, tau_last = 0.0, (0.0, 0.0, 0.0)
+    have_prev, Xp, tp, hp, pp = False, X, 0.0, 0.0, (stage, side, prof, table[0])
+    p_last = (X[0], X[1])
+    crossings, k, j = 0, 0, 0
+    work = (buffer(NX), buffer(NX), buffer(NX), buffer(NX))
+    kbuf, xbuf, nb = (buffer(NX), buffer(NX)), (buffer(NX), buffer(NX)), 0  # alternating
+    k1p = kbuf[1]
+    while True:
+        nz = noise_row(table, t, rate)
+        if stage == HOMING:
+            m = sense(X, s, nz)[0]
+            settling = t < s.approach.side_settle
+            side, due = homing_step(side, settling, m.t_l, m.t_r, X[L_X_BAR], X[L_Y_BAR],
+                                    s.approach)
+            if due:
+                stage, t_hand = STAGE1, t
+        p = (stage, side, prof, nz)
+        k1 = kbuf[nb]  # kbuf[1 - nb] holds k1p
+        tau_cmd, tau, m, z = deriv(X, t, p, s, k1)
+        rng = range_of(X, m, s)
+        thr = threshold(stage, s.supervisor)
+        if have_prev and rng <= thr and stage != HOMING:
+            h_e, X = locate(Xp, tp, hp, pp, s, k1p, thr, work)
+            t = tp + h_e
+            m_e = sense(X, s, pp[3])[0]
+            stage = switch(stage, thr, s.supervisor)
+            if stage == STAGE2:
+                t_switch = t
+                l0 = distances(m_e.t_l, m_e.t_r)[0]
+                prof = (l0, t, profile_duration(l0, s.stage2))
+                X[FILTER], X[FILTER + 1], X[FILTER + 2] = tau_last  # bumpless filter start
+            else:
+                t_dock = t
+            have_prev = False
+            p_last = (X[0], X[1])
+            continue
+        for i in range(NX):
+            if not math.isfinite(X[i]):
+                stage = FAULT
+        if k < log.shape[0]:
+            record(log[k], t, X, tau_cmd, tau, stage, rng, m, z)
+        p_new = (X[0], X[1])
+        if crosses(p_last, p_new, s.station):
+            crossings += 1
+            if crossings == 1:
+                events[6] = stage
+        p_last = p_new
+        if k % rec_every == 0 and j < traj.shape[0]:
+            traj[j, 0], traj[j, 1] = X[0], X[1]
+            j += 1
+        k += 1
+        tau_last = tau
+        if stage == DOCKED or stage == FAULT or t >= t_max - 1e-9:
+            break
+        h = min(dt, t_max - t)
+        have_prev, Xp, tp, hp, pp, k1p = True, X, t, h, p, k1
+        X, t = rk4(deriv, X, t, h, p, s, k1, work, xbuf[nb]), t + h
+        nb = 1 - nb  # X is xbuf[old nb]; Xp (still needed) is the X before it
+    if j < traj.shape[0]:
+        traj[j, 0], traj[j, 1] = X[0], X[1]
+    events[0], events[1], events[2], events[3] = t_hand, t_switch, t_dock, t
+    events[4], events[5] = stage, crossings
+    for i in range(6):
+        final[i] = X[i]
+    return k
