@@ -16,9 +16,7 @@ import subprocess
 import sys
 import time
 
-from auv_docking.core.geometry import world_to_body
 from auv_docking.core.params import ParameterError
-from auv_docking.core.usbl import from_single
 from auv_docking.drivers.psimssb import nmea_checksum
 from auv_docking.nodes.usbl_driver import UsblDriver
 from auv_docking.ros import qos
@@ -343,7 +341,14 @@ def test_bad_lines_dropped_and_counted_per_reason_good_ones_still_published():
 
 # ----- Section 2.3 suite ----------------------------------------------------------
 
-def test_transponder_and_direction_suite_matches_core_from_single():
+def test_transponder_and_direction_suite_gives_the_fixes_worked_out_by_hand():
+    """
+    Check the Section 2.3 suite: one fix and the attitude give both transponders.
+
+    The expected points are worked out by hand below (as the module docstring says),
+    not with the driver's or the core's helpers. Broken on purpose once: the yaw's
+    sign flipped in drivers/body_fixes.py, and t_l, t_r swapped: the test failed.
+    """
     port = free_port()
     station = {'station__t_l': [3.0, 1.0], 'station__t_r': [1.0, -2.0]}
     with driver_graph(transport='udp', host='127.0.0.1', port=port,
@@ -369,10 +374,13 @@ def test_transponder_and_direction_suite_matches_core_from_single():
         tx.sendto(fix.encode(), ('127.0.0.1', port))
         wait_until(lambda: probe.left and probe.right, 10.0, 'left and right')
         tx.close()
-        t_s = (20.0, -1.5)  # forward, left of starboard 1.5, forward 20
-        d_world = (-(1.0 - -2.0) / math.hypot(2.0, 3.0), (3.0 - 1.0) / math.hypot(2.0, 3.0))
-        t_l, t_r = from_single(t_s, world_to_body(d_world, (0.0, 0.0), yaw),
-                               math.hypot(2.0, 3.0))
+        # worked out by hand from the format and Sec. 2.3, not with the driver's helpers:
+        # t_s = (forward 20, left -1.5); the world baseline t_l - t_r = (2, 3), L_t = |.|;
+        # d = S(1)(2, 3)/L_t = (-3, 2)/L_t in the world, R(yaw)^T of it in the body, and
+        # t_l, t_r = t_s -+ (L_t/2) S(1) d = t_s +- R(yaw)^T (2, 3)/2 (L_t cancels)
+        c, s = math.cos(yaw), math.sin(yaw)
+        half = (0.5 * (2.0 * c + 3.0 * s), 0.5 * (-2.0 * s + 3.0 * c))
+        t_l, t_r = (20.0 + half[0], -1.5 + half[1]), (20.0 - half[0], -1.5 - half[1])
         assert xyz(probe.left[0]) == pytest.approx((*t_l, -4.0), abs=1e-9)
         assert xyz(probe.right[0]) == pytest.approx((*t_r, -4.0), abs=1e-9)
         assert probe.left[0].header.stamp == probe.right[0].header.stamp
@@ -448,3 +456,137 @@ def test_example_config_is_valid_and_a_missing_port_is_reported(tmp_path):
         if node is not None:
             node.destroy_node()
         ctx.try_shutdown()
+
+
+# ----- the node's own rules, driven through its callbacks ----------------------------
+#
+# The driver below is not spun: the test thread calls the reader's callback on_line
+# with chosen receive times, and the driver's drain / on_attitude, as the reader
+# thread and the executor would; the probe (spun) receives what it publishes.
+
+R = 1_700_000_000.0  # [s] a receive time (node clock), 22:13:20 UTC
+T0 = 3600.0  # [s] a device time of day, 01:00:00, far from R's
+
+
+@contextmanager
+def manual_driver(**params):
+    """Yield (driver, probe): the driver created but not spun; UDP that nobody sends to."""
+    params.setdefault('diagnostics_period_s', 0.1)
+    params.update(transport='udp', host='127.0.0.1', port=free_port())
+    with ros_graph(next(DOMAINS)) as (ctx, add):
+        probe = Probe(ctx, add)
+        drv = UsblDriver(context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        try:
+            wait_until(lambda: all(p.get_subscription_count() > 0 for p in drv.pubs.values()),
+                       10.0, 'probe subscribed to usbl/left and usbl/right')
+            connected(drv)
+            drv.drain()  # the link-up status the reader queued
+            yield drv, probe
+        finally:
+            drv.destroy_node()
+
+
+def test_psimssb_clock_offset_stamps_by_the_least_delayed_line_max_latency_max_range():
+    """
+    Check psimssb_clock offset, max_latency_s and max_range on the node.
+
+    offset: o_hat = min over the window of (receipt - measurement time of day), stamp =
+    measurement + o_hat: lines measured at T0, T0 + 1, T0 + 2 read 0, 0.2, 0.1 s late
+    are stamped R, R + 1, R + 2 (the least delayed line's latency, not each receipt);
+    a line measured 10 s before its receipt is older than max_latency_s 5 s: dropped
+    (rejected.stamp); a device clock stepped back by 100 s (> clock_reset_s 50 s)
+    restarts the window; |x| = 40 m > max_range 30 m: dropped (rejected.out_of_range).
+    The same lines with psimssb_clock utc are 01:00 on R's day: all dropped.
+
+    Broken on purpose once: psimssb_clock offset treated as utc in body_fixes: every
+    line was dropped as 'stamp' and the test failed; max_latency check dropped: the
+    10 s old line was published; max_range not passed to the parser: the 40 m fix
+    was published.
+    """
+    lines = [('B01', T0, 1.0, R), ('B02', T0 + 1.0, 2.0, R + 1.2), ('B01', T0 + 2.0, 3.0, R + 2.1),
+             ('B01', T0 + 3.0 - 10.0, 4.0, R + 3.0),  # 10 s old
+             ('B01', T0 + 4.0 - 100.0, 5.0, R + 4.0),  # clock stepped back 100 s
+             ('B02', T0 - 95.0, 40.0, R + 5.0)]  # beyond max_range
+    with manual_driver(format='psimssb', psimssb_clock='offset', max_latency_s=5.0,
+                       max_range=30.0, clock_reset_s=50.0, left_id='B01',
+                       right_id='B02') as (drv, probe):
+        for code, t_meas, x, t_recv in lines:
+            drv.on_line(head_up(code, t_meas, x, 20.0, 4.0).encode(), t_recv)
+        drv.drain()
+        wait_until(lambda: len(probe.left) == 3 and len(probe.right) == 1, 10.0, 'the fixes')
+        stamps = [stamp_s(m) for m in probe.left]
+        assert stamps == pytest.approx([R, R + 2.0, R + 4.0], abs=1e-6)
+        assert stamp_s(probe.right[0]) == pytest.approx(R + 1.0, abs=1e-6)
+        # C,H: x starboard, y forward, depth down -> base_link (forward, left, up)
+        for m, x in zip(probe.left, (1.0, 3.0, 5.0)):
+            assert xyz(m) == pytest.approx((20.0, -x, -4.0), abs=1e-9)
+        c = drv.health.counts
+        assert (c['rejected.stamp'], c['rejected.out_of_range'], c['lines']) == (1, 1, 6)
+    with manual_driver(format='psimssb', left_id='B01', right_id='B02') as (drv, probe):
+        for code, t_meas, x, t_recv in lines[:3]:
+            drv.on_line(head_up(code, t_meas, x, 20.0, 4.0).encode(), t_recv)
+        drv.drain()
+        assert drv.health.counts['rejected.stamp'] == 3
+        assert drv.health.counts['fixes.left'] == 0
+
+
+def test_queue_overflow_is_counted_and_the_queued_lines_still_handled():
+    """
+    Check queue_size: lines the reader cannot queue are counted as queue_overflow.
+
+    Broken on purpose once: the overflow count not copied into the diagnostics
+    counters (update_health): the test failed on rejected.queue_overflow.
+    """
+    with manual_driver(format='psimssb', queue_size=2, left_id='B01',
+                       right_id='B02') as (drv, probe):
+        t_meas = R - 0.5
+        for k in range(5):
+            drv.on_line(head_up('B01', t_meas, float(k), 20.0, 4.0).encode(), R)
+        drv.drain()
+        c = drv.health.counts
+        assert (c['rejected.queue_overflow'], c['lines'], c['fixes.left']) == (3, 2, 2)
+        wait_until(lambda: len(probe.left) == 2, 10.0, 'the two queued fixes')
+        assert [m.point.y for m in probe.left] == [-0.0, -1.0]  # the first two, in order
+
+
+def _imu(t, yaw, covariance0=0.0):
+    msg = Imu()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round(t % 1 * 1e9))
+    msg.orientation.z, msg.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+    msg.orientation_covariance[0] = covariance0
+    return msg
+
+
+def test_imu_without_orientation_and_bad_attitude_are_dropped():
+    """
+    Check an Imu with orientation_covariance[0] = -1 (no orientation) is not used.
+
+    It is counted as bad_attitude with a non-finite one, a north-up fix then has no
+    attitude (rejected.no_attitude); after a good Imu (yaw 0.5) it is rotated into the
+    body: east, north, up -> R(yaw)^T (e, n, u). Broken on purpose once: the -1
+    covariance check dropped in convert.attitude_of: its yaw 2.0 was used and the
+    test failed; the finite check of AttitudeHistory.add dropped: the NaN sample was
+    kept and counted as good.
+    """
+    with manual_driver(format='psimssb', left_id='B01', right_id='B02') as (drv, probe):
+        t_meas = R - 1.0
+        tod, _ = time_of_day(t_meas)
+        north_up = ssb(f'PSIMSSB,{tod},B01,A,,C,N,M,-61.300,39.017,34.026,0.072,N,,')
+        drv.on_attitude(_imu(t_meas, 2.0, covariance0=-1.0))
+        nan = _imu(t_meas, 0.0)
+        nan.orientation.w = math.nan
+        drv.on_attitude(nan)
+        assert drv.health.counts['rejected.bad_attitude'] == 2 and len(drv.attitude) == 0
+        drv.on_line(north_up.encode(), R)
+        drv.drain()
+        assert drv.health.counts['rejected.no_attitude'] == 1
+        drv.on_attitude(_imu(t_meas, 0.5))
+        assert len(drv.attitude) == 1 and drv.health.counts['rejected.bad_attitude'] == 2
+        drv.on_line(north_up.encode(), R)
+        drv.drain()
+        wait_until(lambda: probe.left, 10.0, 'left fix')
+        c, s = math.cos(0.5), math.sin(0.5)
+        e, n, u = -61.3, 39.017, -34.026
+        assert xyz(probe.left[0]) == pytest.approx((c * e + s * n, -s * e + c * n, u),
+                                                   abs=1e-9)
