@@ -20,4 +20,10 @@ except ImportError:  # pragma: no cover
 if settings is not None:
     settings.register_profile('ci', derandomize=True, database=None)
     settings.register_profile('explore', derandomize=False)
+    # test/benchmarks/mutation.py: a failing example ends the test at once (no shrinking);
+    # tests whose examples scale with the profile's max_examples run fewer
+    from hypothesis import Phase
+    settings.register_profile('mutation', derandomize=True, database=None, max_examples=30,
+                              phases=[Phase.explicit, Phase.reuse, Phase.generate],
+                              report_multiple_bugs=False)
     settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))

@@ -195,7 +195,8 @@ FAULTS = {
 FAULT_SHARE = 0.2  # of the steps after the first
 
 
-@settings(max_examples=300, deadline=None)
+# 300 examples in CI (3 x the profile's 100); fewer under the mutation profile
+@settings(max_examples=3 * settings().max_examples, deadline=None)
 @given(data=st.data())
 def _commands_over_random_runs(data, tally):
     """One random run: valid inputs with a known share of faults; tally what happened."""

@@ -451,6 +451,7 @@ def test_recorder_subscribes_latched_only_if_all_publishers_are():
     """
     from auv_docking.bags.qosmap import RECORD_DEPTH, subscription_qos
     D, R, latched, volatile, sensor = _profiles()
+    assert RECORD_DEPTH == 1000  # deep enough for a burst (documented)
     cases = [([latched], D.TRANSIENT_LOCAL, R.RELIABLE),
              ([latched, latched], D.TRANSIENT_LOCAL, R.RELIABLE),
              ([latched, volatile], D.VOLATILE, R.RELIABLE),
@@ -478,6 +479,9 @@ def test_replay_publishes_with_the_recorded_profile_or_a_merge():
     from auv_docking.bags.qosmap import bag_qos, publisher_qos
     D, R, latched, volatile, sensor = _profiles()
     for p in (latched, volatile, sensor):
+        q = publisher_qos([bag_qos(p)])
+        assert (q.durability, q.reliability, q.depth) == (p.durability, p.reliability,
+                                                          p.depth)
         q = publisher_qos([bag_qos(p)] * 2)
         assert (q.durability, q.reliability, q.depth) == (p.durability, p.reliability,
                                                           p.depth)
@@ -514,4 +518,190 @@ def test_qos_records_round_trip_between_rclpy_and_rosbags():
     rec = bag_qos(sensor)
     assert (rec.durability, rec.reliability) == (QosDurability.VOLATILE,
                                                  QosReliability.BEST_EFFORT)
+    # the policies rclpy does not report are written as rosbag2 writes them unset
+    from rosbags.interfaces import QosLiveliness, QosTime
+    unset = QosTime(0, 0)
+    assert (rec.deadline, rec.lifespan, rec.liveliness_lease_duration) == (unset,) * 3
+    assert rec.liveliness == QosLiveliness.SYSTEM_DEFAULT
+    assert rec.avoid_ros_namespace_conventions is False
     assert rclpy_qos(rec._replace(depth=0)).depth == 1  # KEEP_ALL records depth 0
+
+
+# ----- the supervisor (core/supervisor.py) ---------------------------------------------
+
+def test_supervisor_switches_once_docks_and_aborts_only_while_running():
+    """
+    Check the one-shot stage machine: idle -> stage 1 (or homing) -> stage 2 -> docked.
+
+    Switch at range <= switch_range (25 m), dock at range <= dock_range (0.5 m), both
+    inclusive and never back; abort from idle or an active stage, never from the
+    terminal stages; hand-over only from homing. Broken on purpose once: abort allowed
+    from docked (`!= IDLE` turned into `== IDLE`): the docked state was aborted and
+    the test failed; `<=` of the switch turned into `<`: the switch at exactly 25 m
+    did not happen.
+    """
+    from auv_docking.core import supervisor as sup
+    p = PAPER.supervisor
+    s0 = sup.SupervisorState()
+    assert s0.stage == Stage.IDLE and s0.t_start is None
+    s1 = sup.start(s0, 2.0)
+    assert (s1.stage, s1.t_start) == (Stage.STAGE1, 2.0)
+    assert sup.start(s1, 3.0) is s1  # only from idle
+    assert sup.start(s0, 2.0, homing=True).stage == Stage.HOMING
+    assert sup.step(s1, 25.0 + 1e-9, 4.0, p) == s1
+    s2 = sup.step(s1, 25.0, 5.0, p)
+    assert (s2.stage, s2.t_switch, s2.t_dock) == (Stage.STAGE2, 5.0, None)
+    assert sup.step(s2, 30.0, 6.0, p).stage == Stage.STAGE2  # no switching back
+    assert sup.step(s2, 0.5 + 1e-9, 6.0, p) == s2
+    d = sup.step(s2, 0.5, 7.0, p)
+    assert (d.stage, d.t_switch, d.t_dock) == (Stage.DOCKED, 5.0, 7.0)
+    both = sup.step(s1, 0.2, 8.0, p)  # switch and dock in the same step
+    assert (both.stage, both.t_switch, both.t_dock) == (Stage.DOCKED, 8.0, 8.0)
+    assert sup.step(d, 0.1, 9.0, p) == d and sup.step(s0, 0.1, 9.0, p) == s0
+    for s in (s0, s1, s2, sup.start(s0, 2.0, homing=True)):
+        a = sup.abort(s, 10.0, 'why')
+        assert (a.stage, a.reason) == (Stage.ABORTED, 'why')
+    for s in (d, sup.abort(s1, 10.0, 'first')):
+        assert sup.abort(s, 11.0, 'again') == s  # terminal
+    h = sup.start(s0, 1.0, homing=True)
+    h1 = sup.hand_over(h, 4.0, 'ready')
+    assert (h1.stage, h1.t_handover, h1.reason) == (Stage.STAGE1, 4.0, 'ready')
+    assert sup.hand_over(s1, 4.0, 'no') == s1 and sup.hand_over(h1, 5.0, 'no') == h1
+    assert sup.step(h, 0.1, 5.0, p) == h  # homing ends by hand-over only
+    assert set(sup.ACTIVE) == {Stage.HOMING, Stage.STAGE1, Stage.STAGE2}
+
+
+def test_the_safe_wrench_is_zero_force_and_torque():
+    """
+    Check the documented safe state: a ZERO force and torque while a fault holds.
+
+    Broken on purpose once (by the mutation script): SAFE_WRENCH = (1.0, 0.0, 0.0):
+    every other test compares with the constant itself and passed; this one failed.
+    """
+    rt = started(PAPER)
+    res = rt.step(0.0, 0.01)  # no inputs yet: usbl_timeout and no_velocity
+    assert res.faults and res.tau == (0.0, 0.0, 0.0)
+    assert SAFE_WRENCH == (0.0, 0.0, 0.0)
+
+
+def test_a_new_runtime_reports_no_fault_and_starts_at_zero():
+    """
+    Check a fresh runtime: no faults reported yet, started at t = 0 when asked to.
+
+    Broken on purpose once (by the mutation script): `self.faults = ()` dropped
+    from __init__: reading faults before the first step raised; the default start
+    time 0.0 made 1.0: t_start was 1.0.
+    """
+    assert ControllerRuntime(PAPER).faults == ()
+    rt = ControllerRuntime(PAPER, started=True)
+    assert rt.stage == Stage.STAGE1 and rt.cs.sup.t_start == 0.0
+
+
+def test_same_fault_on_two_inputs_is_reported_once_and_one_side_missing_is_a_timeout():
+    """
+    Check faults are named once each, and fixes of only one side are usbl_timeout.
+
+    Broken on purpose once (by the mutation script): the de-duplication dropped:
+    ('wrong_frame', 'wrong_frame'); `tl is not None and tr is not None` turned into
+    `or`: one side only raised a TypeError instead of the fault.
+    """
+    rt = started(PAPER)
+    feed(rt, 0.0, *GOOD)
+    assert rt.step(0.0, 0.01).faults == ()
+    rt.on_fix('left', 0.1, *GOOD[0], 'odom')
+    rt.on_fix('right', 0.1, *GOOD[1], 'odom')
+    assert rt.step(0.1, 0.01).faults == ('wrong_frame',)
+    rt = started(PAPER)
+    rt.on_twist(0.0, 1.0, 0.0, 0.0, BASE)
+    rt.on_fix('left', 0.0, *GOOD[0], BASE)
+    res = rt.step(0.0, 0.01)
+    assert res.faults == ('usbl_timeout',) and res.tau == SAFE_WRENCH
+
+
+def test_fixes_are_carried_to_the_step_time_with_the_recorded_velocity():
+    """
+    Check the law sees the fixes carried from their stamps to the step time.
+
+    Fixes stamped 2 s before the step, surge 1.5 m/s: the law's t_l, t_r are 3 m
+    closer in x than the fixes. Broken on purpose once (by the mutation script):
+    tracker.advance(t) dropped from step(), or the twist not put into the velocity
+    history: the law saw the fixes as stamped and the test failed.
+    """
+    rt = started(PAPER)
+    t_l, t_r = (60.0, 1.0), (60.0, -1.0)
+    rt.on_twist(0.0, 1.5, 0.0, 0.0, BASE)
+    rt.on_fix('left', 0.0, *t_l, BASE)
+    rt.on_fix('right', 0.0, *t_r, BASE)
+    rt.on_twist(2.0, 1.5, 0.0, 0.0, BASE)
+    res = rt.step(2.0, 0.01)
+    assert res.faults == ()
+    assert res.out.m.t_l == pytest.approx((57.0, 1.0), abs=1e-9)
+    assert res.out.m.t_r == pytest.approx((57.0, -1.0), abs=1e-9)
+
+
+def test_a_gated_fix_is_counted_per_side_and_reason():
+    """
+    Check a fix the tracker rejects is counted as '<side>_<reason>'.
+
+    Broken on purpose once (by the mutation script): the count's `is not None`
+    turned into `is`: accepted fixes were counted and the gated one not.
+    """
+    rt = started(PAPER.with_values({'usbl.gate': 2.0, 'usbl.gate_growth': 0.0}))
+    feed(rt, 0.0, *GOOD, twist=(0.0, 0.0, 0.0))
+    assert rt.on_fix('left', 0.1, GOOD[0][0] + 10.0, GOOD[0][1], BASE) == 'gated'
+    assert rt.counts == {'left_gated': 1}
+
+
+def test_overshoot_from_the_first_stage2_step_aborts_after_the_hold():
+    """
+    Check a vehicle behind the dock from its first stage-2 step aborts after the hold.
+
+    Broken on purpose once (by the mutation script): `self.overshoot_since = None`
+    dropped from __init__: the first step behind raised AttributeError.
+    """
+    s = PAPER.with_values({'safety.overshoot_margin': 1.0, 'safety.overshoot_hold': 0.2})
+    rt = started(s)
+    feed(rt, 0.0, *body_fixes(*BEHIND_ON_AXIS))
+    rt.step(0.0, 0.01)  # switches to stage 2 behind the dock (range 3 m)
+    assert rt.stage == Stage.STAGE2
+    run_at(rt, BEHIND_ON_AXIS, 0.01, 0.3)
+    assert rt.stage == Stage.ABORTED
+
+
+def test_overshoot_aborts_when_the_hold_is_reached_exactly():
+    """
+    Check the overshoot hold is inclusive.
+
+    Behind at t = 0.25, 0.5, 0.75 s (binary-exact), hold 0.5 s: aborted at 0.75 s,
+    not one step later.
+
+    Broken on purpose once (by the mutation script): `>=` of the hold made `>`: no
+    abort at 0.75 s and the test failed.
+    """
+    s = PAPER.with_values({'safety.overshoot_margin': 1.0, 'safety.overshoot_hold': 0.5})
+    rt = started(s)
+    feed(rt, 0.0, *body_fixes(*AHEAD))
+    rt.step(0.0, 0.25)
+    for t in (0.25, 0.5):
+        feed(rt, t, *body_fixes(*BEHIND_ON_AXIS))
+        rt.step(t, 0.25)
+        assert rt.stage == Stage.STAGE2
+    feed(rt, 0.75, *body_fixes(*BEHIND_ON_AXIS))
+    rt.step(0.75, 0.25)
+    assert rt.stage == Stage.ABORTED
+
+
+def test_a_stamp_exactly_max_stamp_ahead_past_the_clock_is_not_a_clock_jump():
+    """
+    Check the clock-back rule's boundary: last stamp = now + max_stamp_ahead is kept.
+
+    Broken on purpose once (by the mutation script): `>` made `>=`: the twist was
+    forgotten (twist_clock_back counted) and the test failed.
+    """
+    rt = started(PAPER.with_values({'safety.max_stamp_ahead': 1.0}))
+    assert rt.on_twist(5.0, 1.0, 0.0, 0.0, BASE, now=5.0) is None
+    assert rt.on_twist(5.0, 1.0, 0.0, 0.0, BASE, now=4.0) is None
+    assert 'twist_clock_back' not in rt.counts and rt.twist is not None
+    assert rt.on_twist(5.5, 1.0, 0.0, 0.0, BASE, now=4.0) == 'stamp_ahead'
+    assert rt.on_twist(3.0, 1.0, 0.0, 0.0, BASE, now=3.0) is None  # 5 > 3 + 1: forgotten
+    assert rt.counts['twist_clock_back'] == 1

@@ -473,7 +473,7 @@ def manual_driver(**params):
     """Yield (driver, probe): the driver created but not spun; UDP that nobody sends to."""
     params.setdefault('diagnostics_period_s', 0.1)
     params.update(transport='udp', host='127.0.0.1', port=free_port())
-    with ros_graph(next(DOMAINS)) as (ctx, add):
+    with ros_graph(next_domain_id()) as (ctx, add):
         probe = Probe(ctx, add)
         drv = UsblDriver(context=ctx, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
