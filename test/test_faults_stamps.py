@@ -148,3 +148,22 @@ def test_the_tolerance_cannot_outlast_the_timeouts():
         PAPER.with_values({'safety.velocity_timeout': 0.5})
     s = PAPER.with_values({'safety.velocity_timeout': 0.5, 'safety.max_stamp_ahead': 0.5})
     assert s.safety.max_stamp_ahead == 0.5
+
+
+@pytest.mark.ros
+def test_the_node_on_its_clock_rejects_a_twist_from_the_future_and_resumes():
+    """Check the real-time controller node (sim clock): a twist 1 h ahead, then good input."""
+    from ros_util import ros_graph, wait_until
+    from test_robustness_nodes import Bench, GOOD, healthy, NS
+    with ros_graph() as (ctx, add):
+        b = Bench(ctx, add)
+        healthy(b)
+        b.tick(**GOOD, twist_stamp=b.t_ns + 3600 * NS)
+        wait_until(lambda: 'stamp_ahead' in b.state()[1], 10.0, 'stamp_ahead')
+        assert b.last_cmd() == (0.0, 0.0, 0.0)
+        healthy(b)  # resumes at once: the future stamp never became the latest
+        for _ in range(30):  # /diagnostics comes once per second of sim time
+            b.tick(**GOOD)
+            if int(b.counters().get('rejected_twist_stamp_ahead', 0)) >= 1:
+                break
+        assert int(b.counters()['rejected_twist_stamp_ahead']) == 1

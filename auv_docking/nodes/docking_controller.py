@@ -147,8 +147,10 @@ class DockingController(Node):
         The node clock; in lockstep the step being computed: the pending marker's, else
         the one after the last step run (the plant sends step k + 1 only after command k).
         """
-        if not self.gate:
-            return self.get_clock().now().nanoseconds * 1e-9
+        if not self.gate:  # the clock's handle: a Time object per message cost ~10 us
+            h = self.get_clock().handle
+            with h:
+                return h.get_now().nanoseconds * 1e-9
         nxt = self.gate.step_ns() + int(round(self.period * 1e9))
         pending = self.gate.pending_ns
         return max(nxt, pending if pending is not None else -1) * 1e-9

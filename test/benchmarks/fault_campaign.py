@@ -636,7 +636,15 @@ def memory(c: Campaign, seconds: float, rate: float):
                      and abs(flood['cmd_hz'] - nominal) <= 0.02 * nominal,
                      f'sent {flood["sent_hz"]:.0f} Hz per topic, RSS {flood["rss0"]:.1f} -> '
                      f'{flood["rss1"]:.1f} MB (+{flood["rss1"] - flood["rss0"]:.2f}), '
-                     f'commands {flood["cmd_hz"]:.2f} Hz (nominal {nominal:.0f})'))
+                     f'commands {flood["cmd_hz"]:.2f} Hz (nominal {nominal:.0f}), controller '
+                     f'CPU {100 * flood["cpu"]:.0f} % of a core (baseline '
+                     f'{100 * base["cpu"]:.0f} %)'))
+
+
+def _cpu_s(pid):
+    """Return the CPU time [s] a process used (user + system)."""
+    f = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(f[11]) + int(f[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _rss_mb(pid):
@@ -689,6 +697,7 @@ def _flood(seconds: float, rate: float) -> dict:
             publish_all()
             low.wait(1.0 / rate if rate > 0 else 0.02)
         rss0 = _rss_mb(ctl.pid)
+        cpu0 = _cpu_s(ctl.pid)
         n0, s0 = len(cmds), sent[0]
         t0 = time.monotonic()
         end = t0 + seconds
@@ -705,8 +714,9 @@ def _flood(seconds: float, rate: float) -> dict:
                 low.wait(0.02)
         t1 = time.monotonic()
         rss1 = _rss_mb(ctl.pid)
+        cpu = (_cpu_s(ctl.pid) - cpu0) / (t1 - t0)
         n1 = len(cmds)
-        return {'seconds': t1 - t0, 'rss0': rss0, 'rss1': rss1,
+        return {'seconds': t1 - t0, 'rss0': rss0, 'rss1': rss1, 'cpu': cpu,
                 'cmd_hz': (n1 - n0) / (t1 - t0), 'sent_hz': (sent[0] - s0) / (t1 - t0)}
     finally:
         stop.set()
