@@ -6,9 +6,9 @@ parent left them as: `cmd &` and nohup start a program with SIGINT ignored), and
 installs none. A signal only asks the spin loop to stop between callbacks; the node is
 then detached, destroyed and the context shut down, so no callback runs into a context
 shut down under it (no FATAL line), and the exit code is 0. A node started by the
-harness (AUV_DOCKING_PARENT_PID) also stops when that parent is gone, and the harness
-sets PR_SET_PDEATHSIG for it (harness.child_setup). Parameter files are checked before
-rcl parses them (ros/paramfiles).
+harness (AUV_DOCKING_PARENT_PID) exits at once when that parent is gone: the harness
+sets PR_SET_PDEATHSIG (SIGKILL) for it (child_setup) and the spin loop watches the
+pid. Parameter files are checked before rcl parses them (ros/paramfiles).
 """
 
 import os
@@ -87,11 +87,13 @@ def child_setup(parent_pid: int):
     Return a Popen preexec_fn: die with parent_pid, default SIGINT/SIGTERM handling.
 
     Set between fork and exec, so it holds during the second of imports before
-    run_node (a harness killed then no longer leaves a node behind). It only calls
-    prctl and signal.signal; os._exit if the parent is already gone.
+    run_node (a harness killed then no longer leaves a node behind). SIGKILL: a node
+    whose harness died has nobody to report to, and a clean DDS shutdown took over 2 s
+    on a loaded machine. It only calls prctl and signal.signal; os._exit if the parent
+    is already gone.
     """
     def setup():
-        set_parent_death_signal(signal.SIGTERM)
+        set_parent_death_signal(signal.SIGKILL)
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, signal.SIG_DFL)
         if os.getppid() != parent_pid:
@@ -115,8 +117,8 @@ class StopRequest:
         if PENDING:  # taken while the console script imported (nodes/__init__)
             self.request(signal.Signals(PENDING[0]).name)
         if self.parent is not None:
-            set_parent_death_signal(signal.SIGTERM)
-            self.stopped()  # the parent may have died before the prctl: then stop now
+            set_parent_death_signal(signal.SIGKILL)  # (again: also without child_setup)
+            self.stopped()  # the parent may have died before the prctl: then exit now
 
     def _on_signal(self, signum, frame):
         self.request(signal.Signals(signum).name)
@@ -130,9 +132,9 @@ class StopRequest:
             t.start()
 
     def stopped(self) -> bool:
-        """Tell whether the node must stop (also when the harness parent is gone)."""
-        if self.reason is None and self.parent is not None and os.getppid() != self.parent:
-            self.request('parent gone')
+        """Tell whether the node must stop; exit at once if the harness parent is gone."""
+        if self.parent is not None and os.getppid() != self.parent:
+            os._exit(1)  # as PR_SET_PDEATHSIG would: nobody is left to stop cleanly for
         return self.reason is not None
 
 
