@@ -29,6 +29,13 @@ import uuid
 
 TASK_SECONDS = 3.0  # [s] target work per task: overhead small, the last tasks short
 PER_RUN_S = {'kernel': 0.03, 'zoh': 0.8}  # [s] one run on one core, measured here
+# Dask's periodic machinery, made lazier: by default an idle LocalCluster of 2 took 9.6 %
+# of a core here (the workers' 10 ms profiler, 20 ms event-loop ticks, 100 ms memory
+# monitor), 1.5 % with these; workers started by a LocalCluster inherit them, `dask
+# worker` takes them from its environment (docs/cluster.md).
+QUIET = {'distributed.worker.profile.enabled': False, 'distributed.admin.tick.interval': '1s',
+         'distributed.admin.system-monitor.interval': '2s',
+         'distributed.worker.memory.monitor-interval': '1s'}
 MISSING = ('the cluster backend needs Dask distributed, an optional extra: '
            'pip install "auv_docking[cluster]" (or: pip install distributed)')
 
@@ -160,9 +167,18 @@ def dask_executor(scheduler: str | None = None, local: int = 0, timeout: float =
     Yield a DaskExecutor on a scheduler address, or on a LocalCluster of `local` workers.
 
     The LocalCluster listens on 127.0.0.1 only, one thread per worker process, no
-    dashboard. Connection failures raise ClusterError after `timeout` seconds.
+    dashboard, QUIET. Connection failures raise ClusterError after `timeout` seconds.
     """
     d = _distributed()
+    import dask
+    with dask.config.set(QUIET):
+        with _connect(d, scheduler, local, timeout) as (client, where):
+            yield DaskExecutor(client, retries, where)
+
+
+@contextmanager
+def _connect(d, scheduler, local, timeout):
+    """Yield (Client, what it is connected to); close it (and the LocalCluster) after."""
     if (scheduler is None) == (local < 1):
         raise ValueError('give either a scheduler address or a number of local workers')
     where = f'scheduler {scheduler}' if scheduler else f'LocalCluster of {local}'
@@ -185,7 +201,7 @@ def dask_executor(scheduler: str | None = None, local: int = 0, timeout: float =
         raise ClusterError(f'{where}: {str(e).splitlines()[0] if str(e) else type(e).__name__}'
                            ) from None
     try:
-        yield DaskExecutor(client, retries, where)
+        yield client, where
     finally:
         client.close()
         if cluster is not None:

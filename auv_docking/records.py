@@ -10,13 +10,15 @@ straight into pandas or polars: with `z = np.load(f)`,
 The file is written to a temporary name and renamed, so it is whole or absent; it is
 read with allow_pickle=False, so a file from elsewhere cannot run code.
 
-Columns (length runs): run, x0_x, x0_y [m], x0_psi [rad], x0_u, x0_v [m/s], x0_w [rad/s],
-seed, outcome (campaign.OUTCOMES index), the batch EVENTS (t_handover, t_switch,
-t_dock, t_end [s] NaN if not reached, stage code, crossings, crossing_stage),
-final_x .. final_w (plant state at the stop), l_y [m], alpha_1 [rad] (true, at the
-stop). Also traj_runs (k) and traj (k x n x 2 [m]): the trajectories the campaign
-kept (campaign.N_TRAJ of each outcome), and meta: one JSON string (format, the
-scenario as a parameter file, seed, ring, how it was run).
+Columns (length runs): run (index in the campaign; the file of an interrupted
+campaign has the finished runs only, meta complete false), x0_x, x0_y [m],
+x0_psi [rad], x0_u, x0_v [m/s], x0_w [rad/s], seed, outcome (campaign.OUTCOMES
+index), the batch EVENTS (t_handover, t_switch, t_dock, t_end [s] NaN if not
+reached, stage code, crossings, crossing_stage), final_x .. final_w (plant state at
+the stop), l_y [m], alpha_1 [rad] (true, at the stop). Also traj_runs (k, rows of
+the above) and traj (k x n x 2 [m]): the trajectories the campaign kept
+(campaign.N_TRAJ of each outcome), and meta: one JSON string (format, the scenario
+as a parameter file, seed, ring, how it was run).
 """
 
 import json
@@ -34,7 +36,7 @@ STATE = ('x', 'y', 'psi', 'u', 'v', 'w')
 
 def record_columns(c: Campaign) -> dict:
     """Return the per-run columns of a campaign {name: array of length runs}."""
-    cols = {'run': np.arange(c.outcome.size)}
+    cols = {'run': np.arange(c.outcome.size) if c.runs is None else np.asarray(c.runs)}
     cols.update({f'x0_{k}': c.x0[:, j] for j, k in enumerate(STATE)})
     cols.update(seed=np.asarray(c.seeds), outcome=np.asarray(c.outcome, dtype=np.int8))
     cols.update({k: v for k, v in c.results.items() if k != 'final'})
@@ -82,6 +84,7 @@ def load_records(path):
     traj = dict(zip((int(i) for i in cols.pop('traj_runs')), cols.pop('traj')))
     seeds, outcome = cols.pop('seed'), cols.pop('outcome').astype(int)
     l_y, alpha_1 = cols.pop('l_y'), cols.pop('alpha_1')
-    cols.pop('run')
+    runs = cols.pop('run')
     cols['final'] = final
-    return Campaign(x0, seeds, cols, outcome, l_y, alpha_1, traj), s, meta
+    whole = meta.get('complete', True)
+    return Campaign(x0, seeds, cols, outcome, l_y, alpha_1, traj, None if whole else runs), s, meta

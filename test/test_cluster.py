@@ -223,6 +223,38 @@ def test_cli_out_then_summarize(capsys, tmp_path):
     assert (tmp_path / 'montecarlo_paper.png').is_file()
 
 
+def test_ctrl_c_writes_the_finished_runs(capsys, tmp_path, monkeypatch, reference):
+    """
+    Ctrl-C after 2 of 5 tasks with --out: those 10 runs are written, exit 130.
+
+    Broken on purpose once (the tool re-raising without writing): no file, this failed.
+    """
+    from auv_docking.core import campaign
+
+    def two_then_ctrl_c(threads=1):
+        def executor(tasks):
+            for t in tasks[:2]:
+                yield run_task(t, threads)
+            raise KeyboardInterrupt
+        return executor
+    monkeypatch.setattr(campaign, 'in_process', two_then_ctrl_c)
+    out = tmp_path / 'part.npz'
+    with pytest.raises(SystemExit) as e:
+        montecarlo.main(['--config', CFG, '--set', SETS[0], '--runs', str(RUNS), '--seed',
+                         str(SEED), '--chunk', '5', '--out', str(out)])
+    assert e.value.code == 130
+    assert f'interrupted: 10 of {RUNS} runs written to {out}' in capsys.readouterr().err
+    c, _, meta = load_records(out)
+    assert meta['complete'] is False and meta['runs_planned'] == RUNS
+    assert np.array_equal(c.runs, np.arange(10))
+    assert np.array_equal(c.results['t_end'], reference.results['t_end'][:10])
+    assert np.array_equal(c.outcome, reference.outcome[:10])
+    for i, tr in c.traj.items():
+        assert np.array_equal(tr, reference.traj[i], equal_nan=True)
+    assert montecarlo.main(['--summarize', str(out), '--json']) == 0
+    assert json.loads(capsys.readouterr().out)['runs'] == 10
+
+
 @pytest.mark.parametrize('content', [b'not a zip', None])
 def test_cli_summarize_bad_file(capsys, tmp_path, content):
     """A file that is not a records file, or no file: one error line, exit 2."""

@@ -36,6 +36,16 @@ class Campaign:
     l_y: np.ndarray  # [m] true lateral error at the stop (or t_max)
     alpha_1: np.ndarray  # [rad] true heading error at the stop (or t_max)
     traj: dict = field(default_factory=dict)  # run index -> [m] positions (n x 2), kept runs
+    runs: np.ndarray | None = None  # the runs' indices in their campaign when not all ran
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """Ctrl-C during run_campaigns; `done` has, per campaign, the runs finished so far."""
+
+    def __init__(self, done: list, planned: list):
+        super().__init__('interrupted')
+        self.done = done  # a Campaign of the finished tasks' runs (`runs` set), or None
+        self.planned = planned  # runs of each campaign
 
 
 @dataclass(frozen=True)
@@ -128,26 +138,40 @@ def run_campaigns(specs, chunk: int, executor=None, progress=None,
     executor(tasks) yields run_task results in any order (in_process(), or
     auv_docking.cluster's Dask executor); progress(n_done) is called after each task
     with the number of runs done over all campaigns. Returns one Campaign per spec.
+    On Ctrl-C raises CampaignInterrupted with the runs finished so far.
     """
     tasks = [t for c, (s, runs, seed, ring) in enumerate(specs)
              for t in campaign_tasks(s, runs, seed, ring, chunk, rec_every, c)]
     parts = [{} for _ in specs]
     n_done = 0
-    for r in (executor or in_process())(tasks):
-        parts[r['campaign']][r['first']] = r
-        n_done += r['records']['outcome'].size
-        if progress is not None:
-            progress(n_done)
+    try:
+        for r in (executor or in_process())(tasks):
+            parts[r['campaign']][r['first']] = r
+            n_done += r['records']['outcome'].size
+            if progress is not None:
+                progress(n_done)
+    except KeyboardInterrupt:
+        done = [[t for t in tasks if t.campaign == c and t.first in parts[c]]
+                for c in range(len(specs))]
+        raise CampaignInterrupted([assemble(d, parts[c], partial=True) if d else None
+                                   for c, d in enumerate(done)],
+                                  [spec[1] for spec in specs]) from None
     return [assemble([t for t in tasks if t.campaign == c], parts[c])
             for c in range(len(specs))]
 
 
-def assemble(tasks: list, parts: dict) -> Campaign:
-    """Return the Campaign of one campaign's tasks and their results {first: result}."""
+def assemble(tasks: list, parts: dict, partial: bool = False) -> Campaign:
+    """
+    Return the Campaign of one campaign's tasks and their results {first: result}.
+
+    partial: the tasks are only some of the campaign's (`runs` then holds their runs'
+    indices, and trajectories are keyed by the position in this Campaign).
+    """
     missing = [t.first for t in tasks if t.first not in parts]
     if missing:
         raise RuntimeError(f'{len(missing)} of {len(tasks)} tasks have no result '
                            f'(first runs {missing[:5]})')
+    runs = np.concatenate([np.arange(t.first, t.first + len(t.seeds)) for t in tasks])
     x0 = np.concatenate([t.x0 for t in tasks])
     seeds = np.concatenate([t.seeds for t in tasks])
     recs = [parts[t.first]['records'] for t in tasks]
@@ -159,7 +183,7 @@ def assemble(tasks: list, parts: dict) -> Campaign:
     keep = {int(i) for code in range(len(OUTCOMES))
             for i in np.flatnonzero(outcome == code)[:N_TRAJ]}
     return Campaign(x0, seeds, res, outcome, l_y, alpha_1,
-                    {i: traj[i] for i in sorted(keep)})
+                    {i: traj[int(runs[i])] for i in sorted(keep)}, runs if partial else None)
 
 
 def run_campaign(s: Scenario, runs: int, seed: int, ring, workers: int = 1,

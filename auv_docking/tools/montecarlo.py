@@ -95,7 +95,7 @@ def format_summary(summ: dict) -> str:
         f'max {_fmt(al["max"], " deg")}',
         f'crossings    : {c["runs"]} runs passed between the transponders '
         f'({c["total"]} crossings; {c["runs_first_in_stage2"]} first in stage 2)',
-        f'wall time    : {summ["wall_time_s"]:.2f} s ({summ["workers"]} workers)',
+        f'wall time    : {summ["wall_time_s"]:.2f} s ({summ.get("workers") or "?"} workers)',
     ])
 
 
@@ -150,6 +150,23 @@ def _report(args, c, s, summ):
             print(f'figure       : {p}')
 
 
+def _save_interrupted(args, s, e, wall: float):
+    """On Ctrl-C with --out, write the runs finished so far (meta complete: false)."""
+    c = e.done[0]
+    if not args.out or c is None:
+        return
+    from ..records import save_records
+    meta = {'mode': s.approach.mode, 'noise': s.noise.enabled, 'seed': args.seed,
+            'ring': list(args.ring), 'complete': False, 'runs_planned': e.planned[0],
+            'wall_time_s': wall,
+            'backend': args.scheduler or (f'local:{args.cluster}' if args.cluster
+                                          else 'in-process'),
+            'workers': args.cluster or (None if args.scheduler else args.workers)}
+    p = save_records(args.out, c, s, meta)
+    print(f'interrupted: {c.outcome.size} of {e.planned[0]} runs written to {p}',
+          file=sys.stderr)
+
+
 def main(argv=None):
     """Entry point of docking_montecarlo."""
     def _main():
@@ -160,6 +177,9 @@ def main(argv=None):
             c, s, meta = load_records(args.summarize)
             summ = summarize(c)
             summ.update(meta)
+            if not meta.get('complete', True):
+                print(f'note: an interrupted campaign, {summ["runs"]} of '
+                      f'{meta["runs_planned"]} runs', file=sys.stderr)
             _report(args, c, s, summ)
             return 0
         s = scenario_from_args(args)
@@ -169,10 +189,14 @@ def main(argv=None):
             raise ValueError(f'--out {args.out}: records are written as .npz, give a .npz name')
         wall0 = time.perf_counter()
         from ..cluster import ClusterError
+        from ..core.campaign import CampaignInterrupted
         try:
             c, how = _simulate(args, s)
         except ClusterError as e:
             fail(str(e))
+        except CampaignInterrupted as e:
+            _save_interrupted(args, s, e, time.perf_counter() - wall0)
+            raise
         summ = summarize(c)
         summ.update(mode=s.approach.mode, noise=s.noise.enabled, seed=args.seed,
                     ring=list(args.ring), **how, wall_time_s=time.perf_counter() - wall0)

@@ -35,10 +35,10 @@ def _load() -> str:
 
 
 def in_process(s, runs, workers):
-    """Return (wall [s], Campaign) of the campaign in this process."""
-    t0 = time.perf_counter()
+    """Return (wall [s], CPU [s], Campaign) of the campaign in this process."""
+    t0, c0 = time.perf_counter(), time.process_time()
     c = run_campaign(s, runs, 1, RING, workers=workers)
-    return time.perf_counter() - t0, c
+    return time.perf_counter() - t0, time.process_time() - c0, c
 
 
 def on_cluster(s, runs, workers, chunk):
@@ -86,22 +86,25 @@ def main():
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--repeat', type=int, default=2)
     p.add_argument('--chunk', type=int, default=0)
+    p.add_argument('--quiet-per-run-ms', type=float, default=0.0,
+                   help='also project with this per-run cost (one core, a quiet machine)')
     a = p.parse_args()
     s = load_scenario(a.config)
     t0 = time.perf_counter()
     run_campaign(s, 1, 0, RING)
     print(f'kernel compile / cache load here: {time.perf_counter() - t0:.2f} s; '
           f'{os.cpu_count()} cores; load {_load()} (1/5/15 min)')
-    t_in, t_cl = [], []
+    t_in, t_cl, cpu_in = [], [], []
     for rep in range(a.repeat):
         order = ('in', 'cl') if rep % 2 == 0 else ('cl', 'in')
         for side in order:
             before = _load()
             if side == 'in':
-                w, ref = in_process(s, a.runs, a.workers)
+                w, cpu, ref = in_process(s, a.runs, a.workers)
                 t_in.append(w)
+                cpu_in.append(cpu)
                 print(f'in-process   {a.runs} runs, {a.workers} threads  : {w:8.2f} s  '
-                      f'(load {before} -> {_load()})')
+                      f'(load {before} -> {_load()}; CPU {cpu:.1f} s)')
             else:
                 w, c, chunk = on_cluster(s, a.runs, a.workers, a.chunk)
                 t_cl.append(w)
@@ -113,21 +116,31 @@ def main():
           f'(median {np.median(ratio):.3f}; target <= 1.15: '
           f'{"met" if np.median(ratio) <= 1.15 else "MISSED"})')
     per_run = min(t_in) * a.workers / a.runs
+    per_run_cpu = min(cpu_in) / a.runs
     noop, per_task, walls = task_overhead(s, a.workers)
-    print(f'per run (one core, best in-process)  : {per_run * 1e3:.2f} ms')
+    print(f'per run (one core, best in-process)  : {per_run * 1e3:.2f} ms wall x workers, '
+          f'{per_run_cpu * 1e3:.2f} ms CPU')
     print(f'per task, scheduler round trip (no-op): {noop * 1e3:.2f} ms wall '
           f'({a.workers} workers, 2000 tasks)')
     print(f'per task, campaign tasks             : {per_task * 1e3:.1f} ms worker time '
           f'(200 runs at chunk 1 vs {max(walls)}: '
           + ', '.join(f'chunk {k} {v:.2f} s' for k, v in sorted(walls.items())) + ')')
-    env_runs, nw = 176_000, 50
+    for cost, label in ((per_run, 'wall here'), (per_run_cpu, 'CPU time here'),
+                        (a.quiet_per_run_ms * 1e-3, 'quiet machine')):
+        if cost > 0.0:
+            project(s, cost, max(per_task, noop * a.workers), label)
+
+
+def project(s, per_run: float, per_task: float, label: str, env_runs=176_000, nw=50):
+    """Print the projected wall time of env_runs runs on nw workers."""
     chunk = default_chunk(s, env_runs, nw)
     tasks = math.ceil(env_runs / chunk)
-    work = (env_runs * per_run + tasks * max(per_task, noop * a.workers)) / nw
+    work = (env_runs * per_run + tasks * per_task) / nw
     tail = chunk * per_run
-    print(f'projection, {env_runs} runs on {nw} workers: chunk {chunk}, {tasks} tasks; '
-          f'{work:.0f} s of work per worker + last task {tail:.1f} s '
-          f'= {work + tail:.0f} s (+ cluster start)')
+    print(f'projection ({label}, {per_run * 1e3:.1f} ms a run, {per_task * 1e3:.1f} ms a '
+          f'task): {env_runs} runs on {nw} workers, chunk {chunk}, {tasks} tasks: '
+          f'{work:.0f} s of work per worker + last task {tail:.1f} s = {work + tail:.0f} s '
+          f'(+ cluster start)')
 
 
 if __name__ == '__main__':

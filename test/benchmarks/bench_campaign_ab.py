@@ -1,0 +1,68 @@
+"""
+Benchmark: the in-process campaign of this tree against another tree of the package (A/B).
+
+Not collected by pytest. Each measurement is a fresh process that imports one tree,
+loads the kernel, then times `run_campaign` (wall and CPU seconds, CPU being less
+sensitive to other load on the machine); the trees alternate, `repeat` times.
+To compare with a commit:
+
+    git archive COMMIT | (mkdir -p /tmp/base && tar -x -C /tmp/base)
+    nice -n 10 python test/benchmarks/bench_campaign_ab.py --other /tmp/base [--runs 300]
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+HERE = Path(__file__).resolve().parents[2]
+CHILD = """
+import json, sys, time
+sys.path.insert(0, {tree!r})
+from auv_docking.config import load_scenario
+from auv_docking.core.campaign import run_campaign
+s = load_scenario({config!r})
+run_campaign(s, 2, 0, (60.0, 150.0), workers={workers})
+w, c = time.perf_counter(), time.process_time()
+r = run_campaign(s, {runs}, 1, (60.0, 150.0), workers={workers})
+print(json.dumps({{'wall': time.perf_counter() - w, 'cpu': time.process_time() - c,
+                  't_end': float(r.results['t_end'].sum())}}))
+"""
+
+
+def measure(tree, a) -> dict:
+    """Run one timed campaign of tree in a fresh process; return its figures."""
+    code = CHILD.format(tree=str(tree), config=a.config, workers=a.workers, runs=a.runs)
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main():
+    """Run the A/B benchmark and print its figures."""
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument('--other', required=True, help='the other source tree (baseline)')
+    p.add_argument('--config', default='anywhere.yaml')
+    p.add_argument('--runs', type=int, default=300)
+    p.add_argument('--workers', type=int, default=2)
+    p.add_argument('--repeat', type=int, default=4)
+    a = p.parse_args()
+    res = {'this': [], 'other': []}
+    for rep in range(a.repeat):
+        for name in (('this', 'other') if rep % 2 == 0 else ('other', 'this')):
+            r = measure(HERE if name == 'this' else Path(a.other).resolve(), a)
+            res[name].append(r)
+            print(f'{name:5s} {a.runs} runs: wall {r["wall"]:7.2f} s  cpu {r["cpu"]:7.2f} s  '
+                  f'(load {os.getloadavg()[0]:.1f})', flush=True)
+    assert res['this'][0]['t_end'] == res['other'][0]['t_end'], 'not the same campaign'
+    for key in ('wall', 'cpu'):
+        t = sorted(r[key] for r in res['this'])
+        o = sorted(r[key] for r in res['other'])
+        print(f'{key}: this median {t[len(t) // 2]:.2f} s (min {t[0]:.2f}), other median '
+              f'{o[len(o) // 2]:.2f} s (min {o[0]:.2f}); this/other (min) {t[0] / o[0]:.3f}')
+
+
+if __name__ == '__main__':
+    main()
