@@ -162,16 +162,17 @@ class DaskExecutor:
 
 @contextmanager
 def dask_executor(scheduler: str | None = None, local: int = 0, timeout: float = 10.0,
-                  retries: int = 2):
+                  retries: int = 2, quiet: bool = True):
     """
     Yield a DaskExecutor on a scheduler address, or on a LocalCluster of `local` workers.
 
     The LocalCluster listens on 127.0.0.1 only, one thread per worker process, no
-    dashboard, QUIET. Connection failures raise ClusterError after `timeout` seconds.
+    dashboard, with QUIET unless quiet is False. Connection failures raise ClusterError
+    after `timeout` seconds.
     """
     d = _distributed()
     import dask
-    with dask.config.set(QUIET):
+    with dask.config.set(QUIET if quiet else {}):
         with _connect(d, scheduler, local, timeout) as (client, where):
             yield DaskExecutor(client, retries, where)
 

@@ -83,11 +83,13 @@ def test_local_cluster_identical_after_a_worker_dies(scenario, reference):
     another worker.
 
     Broken on purpose once (distributed.scheduler.allowed-failures = 0: the scheduler
-    gives up on a task whose worker died): this test failed with ClusterError.
+    gives up on a task whose worker died): this test failed with ClusterError. The
+    workers run with cluster.QUIET (failed once without the config.set).
     """
     killed = {}
     with cluster.dask_executor(local=2, timeout=60) as ex:
         pids = ex.client.run(os.getpid)
+        assert list(ex.client.run(_profiler_on).values()) == [False, False]  # QUIET
 
         def progress(n_done):
             if killed:
@@ -129,6 +131,11 @@ def test_kernel_warmed_once_under_the_cache_lock(scenario, reference, monkeypatc
     assert r[0]['sources'] == cluster.sources_hash() and r[0]['worker'] is None
     c = run_campaigns([(scenario, RUNS, SEED, RING)], 12, lambda ts: iter(r))[0]
     _same(reference, c)
+
+
+def _profiler_on():
+    import dask
+    return dask.config.get('distributed.worker.profile.enabled')
 
 
 def test_default_chunk(scenario):

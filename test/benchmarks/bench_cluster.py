@@ -10,7 +10,8 @@ the campaign's own tasks, chunk 1 against the default chunk) and projects the wa
 time of a 176,000-run envelope on 50 workers of this machine's speed.
 
     nice -n 10 python test/benchmarks/bench_cluster.py [--runs 20000] [--repeat 2]
-        [--workers 2] [--config anywhere.yaml] [--chunk 0]
+        [--workers 2] [--config anywhere.yaml] [--chunk 0] [--quiet-per-run-ms MS]
+    nice -n 10 python test/benchmarks/bench_cluster.py --idle   (idle cluster's CPU)
 """
 
 import argparse
@@ -78,6 +79,24 @@ def task_overhead(s, workers, runs=200):
     return noop, (w1 - wd) * workers / extra_tasks, walls
 
 
+def _cpu():
+    return time.process_time()
+
+
+def idle_overhead(workers, quiet: bool, seconds=30.0):
+    """Print the CPU an idle LocalCluster takes: client (scheduler, nannies), workers."""
+    with dask_executor(local=workers, quiet=quiet) as ex:
+        ex.client.run(_cpu)
+        w0, c0, t0 = ex.client.run(_cpu), time.process_time(), time.perf_counter()
+        time.sleep(seconds)  # a measurement window, not a synchronisation
+        w1, c1, t1 = ex.client.run(_cpu), time.process_time(), time.perf_counter()
+    pct = [100 * (w1[k] - w0[k]) / (t1 - t0) for k in w0]
+    print(f'idle LocalCluster of {workers}, {"QUIET" if quiet else "Dask defaults"}: '
+          f'client {100 * (c1 - c0) / (t1 - t0):.2f} %, workers '
+          f'{" ".join(f"{x:.2f} %" for x in pct)} of a core; total '
+          f'{100 * (c1 - c0) / (t1 - t0) + sum(pct):.1f} %')
+
+
 def main():
     """Run the benchmark and print its figures."""
     p = argparse.ArgumentParser(description=__doc__)
@@ -88,7 +107,13 @@ def main():
     p.add_argument('--chunk', type=int, default=0)
     p.add_argument('--quiet-per-run-ms', type=float, default=0.0,
                    help='also project with this per-run cost (one core, a quiet machine)')
+    p.add_argument('--idle', action='store_true',
+                   help='only measure the CPU of an idle LocalCluster, Dask defaults and QUIET')
     a = p.parse_args()
+    if a.idle:
+        for quiet in (False, True):
+            idle_overhead(a.workers, quiet)
+        return
     s = load_scenario(a.config)
     t0 = time.perf_counter()
     run_campaign(s, 1, 0, RING)
