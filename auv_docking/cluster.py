@@ -124,6 +124,7 @@ class DaskExecutor:
         self.retries = retries
         self.where = where
         self.sources = sources_hash()
+        self.func = run_on_worker  # what a worker calls on each task
 
     def slots(self) -> int:
         """Return the number of worker threads the scheduler knows now."""
@@ -134,7 +135,7 @@ class DaskExecutor:
         d = _distributed()
         token = uuid.uuid4().hex[:12]
         keys = [f'auv_docking-{token}-{t.campaign}-{t.first}' for t in tasks]
-        futures = self.client.map(run_on_worker, tasks, key=keys, retries=self.retries,
+        futures = self.client.map(self.func, tasks, key=keys, retries=self.retries,
                                   pure=False)
         try:
             for fut in d.as_completed(futures):

@@ -1,10 +1,12 @@
 """Campaigns as tasks: chunking, the Dask backend (LocalCluster), records files, the CLI."""
 
+import functools
 import json
 import os
 import signal
 import socket
 import sys
+import uuid
 
 from auv_docking import cluster
 from auv_docking.config import load_scenario
@@ -74,31 +76,41 @@ def test_sweep_is_one_task_list(scenario, reference):
     _same(run_campaign(other, 6, 1, RING, chunk=6), b)
 
 
+def _hold_first_task(token, task):
+    """Run a task on a worker; task 0 first tells where it runs and waits for 'go'."""
+    from distributed import Event, get_worker, Queue
+    if task.first == 0:
+        Queue(f'started-{token}').put(get_worker().address)
+        Event(f'go-{token}').wait(120)
+    return cluster.run_on_worker(task)
+
+
 def test_local_cluster_identical_after_a_worker_dies(scenario, reference):
     """
     Kill a LocalCluster worker mid-campaign: the result is complete and identical.
 
-    Two workers, chunks of 2 runs; one worker is killed (SIGKILL) while it runs a task;
-    the campaign equals the in-process one, and a task it was running came back from
-    another worker.
+    Two workers, chunks of 2 runs. Task 0 holds its worker until the test has killed
+    that worker (SIGKILL), so the kill always hits a task in flight; the campaign then
+    equals the in-process one, and task 0 came back from another worker.
 
     Broken on purpose once (distributed.scheduler.allowed-failures = 0: the scheduler
     gives up on a task whose worker died): this test failed with ClusterError. The
     workers run with cluster.QUIET (failed once without the config.set).
     """
+    from distributed import Event, Queue
+    token = uuid.uuid4().hex
     killed = {}
     with cluster.dask_executor(local=2, timeout=60) as ex:
         pids = ex.client.run(os.getpid)
         assert list(ex.client.run(_profiler_on).values()) == [False, False]  # QUIET
+        ex.func = functools.partial(_hold_first_task, token)
 
-        def progress(n_done):
-            if killed:
-                return
-            busy = {w: keys for w, keys in ex.client.processing().items() if keys}
-            if busy:
-                victim, keys = next(iter(busy.items()))
+        def progress(n_done):  # after the first result (not task 0: it is held)
+            if not killed:
+                victim = Queue(f'started-{token}', client=ex.client).get(timeout=60)
                 os.kill(pids[victim], signal.SIGKILL)
-                killed.update(worker=victim, first={int(k.rsplit('-', 1)[1]) for k in keys})
+                killed['worker'] = victim
+                Event(f'go-{token}', client=ex.client).set()
         results = []
 
         def executor(tasks):
@@ -107,11 +119,11 @@ def test_local_cluster_identical_after_a_worker_dies(scenario, reference):
                 yield r
         c = run_campaign(scenario, RUNS, SEED, RING, chunk=2, progress=progress,
                          executor=executor)
-    assert killed, 'no worker was busy when the first result came'
+    assert killed
     _same(reference, c)
     assert len(results) == RUNS // 2
-    redone = [r for r in results if r['first'] in killed['first']]
-    assert any(r['worker'] != killed['worker'] for r in redone)
+    first = [r for r in results if r['first'] == 0]
+    assert len(first) == 1 and first[0]['worker'] not in (None, killed['worker'])
 
 
 def test_kernel_warmed_once_under_the_cache_lock(scenario, reference, monkeypatch):
