@@ -81,7 +81,7 @@ def write_params_file(scenario, path, node_params=None):
 
 # In lockstep every node works on message stamps (sim time) and none needs /clock:
 # leaving their clocks on wall time saves a /clock delivery per node and step.
-LOCKSTEP = {'docking_controller': {'lockstep': True},
+LOCKSTEP = {'docking_controller': {'lockstep': True, 'autoactivate': False},
             'plant_simulator': {'lockstep': True},
             'usbl_simulator': {'lockstep': True}}
 
@@ -111,6 +111,8 @@ class _Monitor(Node):
             self.recorder.on_write = self._on_recorded
         self.create_subscription(DiagnosticStatus, 'docking/state', self.on_state, qos.LATCHED)
         self.start_client = self.create_client(Trigger, 'docking/start')
+        from lifecycle_msgs.srv import ChangeState
+        self.lifecycle = self.create_client(ChangeState, 'docking_controller/change_state')
 
     def on_state(self, msg):
         self.state = state_of(msg)
@@ -391,6 +393,7 @@ def run_scenario(scenario, bag=None, storage: str = 'mcap', processes: bool = Fa
         graph = Graph(params, ctx, processes, logs)
         for n in [monitor] + graph.nodes:
             executor.add_node(n)
+        _bring_up(executor, monitor, graph, stop)
         _spin_until(executor, lambda: _check(graph) or monitor.graph_ready(), 60.0,
                     'the node graph to connect', stop)
         # Subscribed once the graph is up: the plant's writer then serves the USBL
@@ -466,6 +469,25 @@ def _sweep_stale_tmp():
 def _raise_if_stopped(stop: dict):
     if stop['signal'] is not None:
         raise Interrupted(stop['signal'])
+
+
+def _bring_up(executor, monitor, graph, stop):
+    """
+    Configure and activate the managed controller over its lifecycle services.
+
+    The harness starts it with autoactivate false, as a lifecycle manager would, so
+    every run goes through the transitions over DDS.
+    """
+    from lifecycle_msgs.srv import ChangeState
+    _spin_until(executor, lambda: _check(graph) or monitor.lifecycle.service_is_ready(), 60.0,
+                'the docking_controller lifecycle services', stop)
+    for label in ('configure', 'activate'):
+        req = ChangeState.Request()
+        req.transition.label = label
+        fut = monitor.lifecycle.call_async(req)
+        _spin_until(executor, fut.done, 30.0, f'docking_controller {label}', stop)
+        if not fut.result().success:
+            raise HarnessError(f'docking_controller refused {label} (see its log)')
 
 
 def _stop_on_signals(stop: dict):

@@ -51,6 +51,11 @@ def live_nodes(tmp_path, env, sets):
             procs.append(subprocess.Popen(_node_command(name) + ['--ros-args', '--params-file',
                                                                  str(params)],
                                           env=env, stdout=log, stderr=subprocess.STDOUT))
+        for step in ('configure', 'activate'):  # the harness's LOCKSTEP: autoactivate false
+            r = ctl(env, 'lifecycle', step, '--timeout', '30')
+            assert r.returncode == 0 and r.stdout.strip() == \
+                f'docking_controller: {"inactive" if step == "configure" else "active"}', \
+                r.stderr
         yield procs
     finally:
         for p in procs:
@@ -129,3 +134,53 @@ def test_no_node_is_one_line_and_exit_1(tmp_path):
             'is it running?' in lines[0] and 'Traceback' not in r.stderr, (cmd, r.stderr)
     r = ctl(env, 'status', '--timeout', '0')
     assert r.returncode == 2 and r.stderr.startswith('error: --timeout')
+
+
+def _log_lines(path):
+    return [ln for ln in path.read_text().splitlines() if '[docking_controller]' in ln]
+
+
+def test_controller_prints_its_stage_changes(tmp_path):
+    """
+    Check a controller process says, one line each: its parameters, every stage, docked.
+
+    Read from the process output (console; the same lines go to /rosout). Broken on
+    purpose once: with publish_state not logging, the stage lines were missing.
+    """
+    env = _env(tmp_path, next_domain_id())
+    with live_nodes(tmp_path, env, []):
+        assert ctl(env, 'start', '--timeout', '30').returncode == 0
+        r = ctl(env, 'watch', '--until-end', '--rate', '5', '--timeout', '30', timeout=300)
+        assert r.returncode == 0 and 'docked' in r.stdout.splitlines()[-1], r.stderr
+    lines = _log_lines(tmp_path / 'docking_controller.log')
+    text = '\n'.join(lines)
+    assert lines[0].startswith('[INFO]') and 'unconfigured: waiting' in lines[0]
+    params = [ln for ln in lines if 'parameters from ' in ln]
+    assert len(params) == 1 and params[0].startswith('[INFO]') and 'p.yaml' in params[0] \
+        and 'V_d 1.6438 m/s' in params[0] and 'lockstep True' in params[0]
+    stages = [ln.split(']: ', 1)[1] for ln in lines
+              if ']: stage ' in ln or ']: docked' in ln]
+    assert [s.split(' at t =')[0].split(' (')[0] for s in stages] == [
+        'stage idle', 'stage idle -> stage1', 'stage stage1 -> stage2', 'docked'], text
+    assert 'docked at t = 154.0' in stages[-1]
+    assert 'WARN' not in text
+
+
+def test_no_params_file_is_a_warning(tmp_path):
+    """Check a controller started without a params file warns that it runs the defaults."""
+    env = _env(tmp_path, next_domain_id())
+    from auv_docking.harness import _node_command
+    p = subprocess.Popen(_node_command('docking_controller'), env=env, cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        seen = []
+        for line in p.stdout:  # ends when the node is stopped below, or exits
+            seen.append(line)
+            if 'parameters: ' in line:
+                break
+        warn = [ln for ln in seen if ln.startswith('[WARN]')]
+        assert len(warn) == 1 and 'no params file given' in warn[0], seen
+        assert seen[-1].startswith('[INFO]') and 'V_d 1 m/s' in seen[-1]
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=15)

@@ -101,8 +101,14 @@ def test_help_table_is_what_the_node_creates(name):
     with ros_graph() as (ctx, add):
         node = add(_node(name, ctx))
         info = NODES[name]
-        want = {kind: {p.name: p.type for p in info.ports if p.kind == kind}
+        want = {kind: {p.name: p.type for p in info.ports
+                       if p.kind == kind and not p.name.startswith('~/')}
                 for kind in ('pub', 'sub', 'srv')}
+        own = {p.name[2:] for p in info.ports if p.name.startswith('~/')}
+        mine = {n.rsplit('/', 1)[-1] for n, _ in node.get_service_names_and_types_by_node(
+            name, '/') + node.get_publisher_names_and_types_by_node(name, '/')
+            if n.startswith(f'/{name}/') and 'parameter' not in n and 'type_description' not in n}
+        assert mine == own  # the lifecycle services and transition_event, or none
         # the parameters in the help are those the node declares (and ROS's own)
         shown = {f.name for f in fields(info.options)} | {
             p for p, _, _ in flat_items(Scenario())

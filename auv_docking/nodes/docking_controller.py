@@ -12,7 +12,6 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -26,7 +25,9 @@ from ..core.supervisor import ACTIVE, Stage, STAGE_CODE
 from ..core.usbl import Measurement
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
+from ..ros.events import state_events
 from ..ros.lockstep import Lockstep, RESEND
+from ..ros.managed import ManagedNode
 from ..ros.markers import MarkerFeed
 from ..ros.params import declare_scenario
 from ..ros.run import run_node
@@ -51,52 +52,100 @@ def error_values(cs, out, t: float, m: Measurement) -> list:
             *s2, l_xd, *out.tau_cmd, *cs.psi_hat_v, *cs.psi_hat_w]
 
 
-class DockingController(Node):
-    """Thin node around core.runtime.ControllerRuntime (checks, fix tracking, the law)."""
+class DockingController(ManagedNode):
+    """
+    Thin lifecycle node around core.runtime.ControllerRuntime (checks, tracking, the law).
+
+    configure: the parameters read and validated, the runtime, publishers and
+    subscriptions made; activate: commands and errors published (autostart starts the
+    docking); deactivate: one zero wrench, then quiet (the stage is kept); cleanup and
+    shutdown: all released. docking/state, /diagnostics and the docking/start and
+    docking/abort services are there in every state (the services refuse unless active).
+    """
 
     def __init__(self, **kwargs):
         super().__init__('docking_controller', **kwargs)
-        self.scenario, self.opts = declare_scenario(self, ControllerOptions,
-                                                    reads=CONTROLLER_READS)
-        s = self.scenario
+        self.scenario = self.opts = self.rt = self.gate = self.markers = self.timer = None
+        self.published = None  # (stage, faults) last published on docking/state
+        self.health = Health(self, 'controller')
+        self.health.set_status(DiagnosticStatus.WARN, 'unconfigured')
+        self.state_pub = self.create_publisher(DiagnosticStatus, 'docking/state', qos.LATCHED)
+        self.create_service(Trigger, 'docking/start', self.on_start)
+        self.create_service(Trigger, 'docking/abort', self.on_abort)
+        self.start()
+
+    def configure(self):
+        """Read and validate the parameters; make the runtime, publishers, subscriptions."""
+        if self.scenario is None:  # read-only parameters: declared once, kept on cleanup
+            self.scenario, self.opts = declare_scenario(self, ControllerOptions,
+                                                        reads=CONTROLLER_READS)
+        s, o, own = self.scenario, self.opts, self.own
         self.period = 1.0 / s.sim.control_rate_hz  # [s]
         self.frame = s.safety.frame_id  # of the inputs taken and the commands sent
         self.rt = ControllerRuntime(s)
-        self.gate = Lockstep() if self.opts.lockstep else None  # when a lockstep step runs
+        self.gate = Lockstep() if o.lockstep else None  # when a lockstep step runs
         self.last_t = None
         self.last_cmd = None
-        self.published = None  # (stage, faults) last published on docking/state
         self.err_cdr = cdr.NamedValues(ERROR_NAMES)  # docking/errors as bytes, names fixed
-        self.cmd_pub = self.create_publisher(WrenchStamped, 'cmd/wrench', qos.COMMAND)
-        self.state_pub = self.create_publisher(DiagnosticStatus, 'docking/state', qos.LATCHED)
-        self.err_pub = self.create_publisher(JointState, 'docking/errors', qos.MONITOR)
+        # commands and errors only while active (lifecycle publishers)
+        self.cmd_pub = own(self.create_lifecycle_publisher(WrenchStamped, 'cmd/wrench',
+                                                           qos.COMMAND))
+        self.err_pub = own(self.create_lifecycle_publisher(JointState, 'docking/errors',
+                                                           qos.MONITOR))
         # Inputs are taken as CDR bytes and decoded by ros/cdr (a few us instead of building
         # message objects); a malformed message is counted and dropped.
         for side in ('left', 'right'):
-            self.create_subscription(PointStamped, f'usbl/{side}',
-                                     lambda raw, side=side: self.on_fix(side, raw), qos.SENSOR,
-                                     raw=True)
-        self.create_subscription(TwistStamped, 'nav/twist', self.on_twist, qos.SENSOR,
-                                 raw=True)
-        self.create_service(Trigger, 'docking/start', self.on_start)
-        self.create_service(Trigger, 'docking/abort', self.on_abort)
-        self.health = Health(self, 'controller')
-        if self.opts.lockstep:
-            self.create_subscription(Header, 'sim/usbl_ready', self.on_ready, qos.RELIABLE,
-                                     raw=True)
-        else:
-            self.create_timer(self.period, self.on_timer)
+            own(self.create_subscription(PointStamped, f'usbl/{side}',
+                                         lambda raw, side=side: self.on_fix(side, raw),
+                                         qos.SENSOR, raw=True))
+        own(self.create_subscription(TwistStamped, 'nav/twist', self.on_twist, qos.SENSOR,
+                                     raw=True))
+        if o.lockstep:
+            own(self.create_subscription(Header, 'sim/usbl_ready', self.on_ready,
+                                         qos.RELIABLE, raw=True))
         self.markers = self.make_markers()
-        if self.opts.autostart:
+        self.announce({'mode': s.approach.mode, 'V_d': f'{s.stage1.V_d:g} m/s',
+                       'switch_range': f'{s.supervisor.switch_range:g} m',
+                       'dock_range': f'{s.supervisor.dock_range:g} m',
+                       'control rate': f'{s.sim.control_rate_hz:g} Hz',
+                       'frame': self.frame, 'lockstep': o.lockstep, 'autostart': o.autostart})
+        self.publish_state()
+
+    def activate(self):
+        """Publish commands: on the timer (vehicle) or the lockstep gate; autostart starts."""
+        if not self.opts.lockstep:
+            self.timer = self.own(self.create_timer(self.period, self.on_timer))
+        if self.opts.autostart and self.rt.stage == Stage.IDLE:
             self.rt.start(self.now_s())
         self.publish_state()
+
+    def deactivate(self):
+        """Send one zero wrench if docking, stop the timer: quiet until activated again."""
+        if self.rt.stage in ACTIVE:
+            self.cmd_pub.publish(convert.wrench_cdr(SAFE_WRENCH, self.stamp_ns(), self.frame))
+        if self.timer is not None:
+            self.disown(self.timer)
+            self.timer = None
+
+    def release(self):
+        """Destroy the publishers, subscriptions and timer; drop the runtime."""
+        self.release_owned()
+        self.rt = self.gate = self.markers = self.timer = None
+        self.published = None
+        self.health.set_status(DiagnosticStatus.WARN, 'unconfigured')
+
+    def stamp_ns(self) -> int:
+        """Return the stamp of an unscheduled command: the last step's (lockstep), or now."""
+        if self.gate and self.last_t is not None:
+            return int(round(self.last_t * 1e9))
+        return self.get_clock().now().nanoseconds
 
     def make_markers(self):
         """Return the docking/markers feed (the static scene published at once), or None."""
         o = self.opts
         if o.markers_rate_hz <= 0.0:
             return None
-        pub = self.create_publisher(MarkerArray, 'docking/markers', qos.LATCHED)
+        pub = self.own(self.create_publisher(MarkerArray, 'docking/markers', qos.LATCHED))
         feed = MarkerFeed(pub, self.scenario, o.markers_rate_hz, o.markers_frame)
         feed.publish(0 if o.lockstep else self.get_clock().now().nanoseconds)
         return feed
@@ -181,7 +230,7 @@ class DockingController(Node):
 
     def control(self, t_ns: int):
         """Run one controller step at time t_ns and publish its outputs."""
-        if self.rt.stage not in ACTIVE:
+        if not self.active or self.rt.stage not in ACTIVE:
             return
         t = t_ns * 1e-9
         dt = self.period if self.last_t is None else min(max(t - self.last_t, 0.0),
@@ -204,7 +253,10 @@ class DockingController(Node):
         """Publish docking/state (latched): the stage, or 'fault' with the latched stage."""
         sup = self.cs.sup
         faults = self.rt.faults if sup.stage in ACTIVE else ()
-        self.published = (sup.stage, faults)
+        prev, self.published = self.published, (sup.stage, faults)
+        # only on a change of stage or faults, never per step: logging costs no step
+        self.log(state_events(prev and (prev[0].value, prev[1]), (sup.stage.value, faults, {
+            'reason': sup.reason, 't_dock': sup.t_dock, 't': self.now_s()})))
         shown = Stage.FAULT if faults else sup.stage
         reason = 'safe wrench: ' + ', '.join(faults) if faults else sup.reason
         self.state_pub.publish(convert.state_msg(shown, reason, {
@@ -214,8 +266,18 @@ class DockingController(Node):
                  DiagnosticStatus.WARN if sup.stage == Stage.ABORTED else DiagnosticStatus.OK)
         self.health.set_status(level, shown.value, reason=reason, **self.rt.counts)
 
+    def refuse_inactive(self, response):
+        """Return response refused ('not active: <state>') unless active, else None."""
+        if self.active:
+            return None
+        response.success = False
+        response.message = f'not active: {"inactive" if self.configured else "unconfigured"}'
+        return response
+
     def on_start(self, request, response):
-        """docking/start: idle -> stage 1 (homing in mode anywhere)."""
+        """docking/start: idle -> stage 1 (homing in mode anywhere); only when active."""
+        if self.refuse_inactive(response):
+            return response
         if not self.rt.start(self.now_s()):
             response.success, response.message = False, f'not idle: {self.rt.stage.value}'
             return response
@@ -225,12 +287,12 @@ class DockingController(Node):
 
     def on_abort(self, request, response):
         """docking/abort: stop commanding (one zero wrench), state aborted."""
+        if self.rt is None:  # unconfigured: nothing to abort
+            return self.refuse_inactive(response)
         was = self.rt.stage
         self.rt.abort(self.now_s(), 'docking/abort called')
-        if was in ACTIVE:
-            self.cmd_pub.publish(convert.wrench_cdr(SAFE_WRENCH,
-                                                    self.get_clock().now().nanoseconds,
-                                                    self.frame))
+        if was in ACTIVE and self.active:
+            self.cmd_pub.publish(convert.wrench_cdr(SAFE_WRENCH, self.stamp_ns(), self.frame))
         self.publish_state()
         response.success = self.rt.stage == Stage.ABORTED
         response.message = self.rt.stage.value

@@ -23,6 +23,22 @@ class NodeInfo(NamedTuple):
 _FIX = 'geometry_msgs/msg/PointStamped'
 _DIAG = Port('pub', '/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray',
              'health: counters per reason, link state, stage')
+# a managed (lifecycle) node's own services, under its name (as `ros2 lifecycle` uses them)
+_LIFECYCLE = (
+    Port('srv', '~/change_state', 'lifecycle_msgs/srv/ChangeState',
+         'drive a transition: configure, activate, deactivate, cleanup, shutdown '
+         '(docking_ctl lifecycle TRANSITION --node NAME)'),
+    Port('srv', '~/get_state', 'lifecycle_msgs/srv/GetState',
+         'the lifecycle state: unconfigured, inactive, active, finalized'),
+    Port('srv', '~/get_available_states', 'lifecycle_msgs/srv/GetAvailableStates',
+         'the states of the lifecycle'),
+    Port('srv', '~/get_available_transitions', 'lifecycle_msgs/srv/GetAvailableTransitions',
+         'the transitions possible now'),
+    Port('srv', '~/get_transition_graph', 'lifecycle_msgs/srv/GetAvailableTransitions',
+         'all transitions'),
+    Port('pub', '~/transition_event', 'lifecycle_msgs/msg/TransitionEvent',
+         'each transition taken'),
+)
 
 NODES = {
     'docking_controller': NodeInfo(ControllerOptions, CONTROLLER_READS, (
@@ -49,6 +65,7 @@ NODES = {
                                                              'mode anywhere)'),
         Port('srv', 'docking/abort', 'std_srvs/srv/Trigger',
              'stop commanding (one zero wrench), state aborted'),
+        *_LIFECYCLE,
     )),
     'plant_simulator': NodeInfo(PlantOptions, PLANT_READS, (
         Port('pub', 'sim/odom', 'nav_msgs/msg/Odometry', 'ground truth pose and velocity'),
@@ -75,5 +92,6 @@ NODES = {
         _DIAG,
         Port('sub', 'nav/imu', 'sensor_msgs/msg/Imu',
              'vehicle attitude (heading_topic, heading_type imu; or nav_msgs/msg/Odometry)'),
+        *_LIFECYCLE,
     )),
 }

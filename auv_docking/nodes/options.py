@@ -18,7 +18,10 @@ DRIVER_READS = ('station', 'safety.frame_id')
 class ControllerOptions:
     """docking_controller's own parameters."""
 
-    autostart: bool = param(False, '', 'start docking at once (simulation); else wait for '
+    autoactivate: bool = param(True, '', 'configure and activate at start (a plain node); '
+                                         'false: wait for the lifecycle transitions')
+    autostart: bool = param(False, '', 'start docking when activated (simulation); else '
+                                       'wait for '
                                        'docking/start')
     lockstep: bool = param(False, '', 'step on sim/usbl_ready (lockstep simulation) '
                                       'instead of a timer')
@@ -58,6 +61,8 @@ class UsblDriverOptions:
     See docs/usbl_driver.md for the table and a vehicle example.
     """
 
+    autoactivate: bool = param(True, '', 'configure and activate at start (a plain node); '
+                                         'false: wait for the lifecycle transitions')
     transport: str = param('serial', '', 'link to the USBL device',
                            choices=('serial', 'udp', 'tcp'))
     serial_port: str = param('/dev/ttyUSB0', '', 'serial device path or pyserial URL '

@@ -39,7 +39,6 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RclClock, ClockType
-from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 from .options import check_driver_options, DRIVER_READS, UsblDriverOptions
@@ -56,6 +55,7 @@ from ..drivers.transports import Backoff, SerialTransport, TcpClientTransport, U
 from ..drivers.usbllong import UsbllongConfig
 from ..ros import convert, qos
 from ..ros.diagnostics import Health
+from ..ros.managed import ManagedNode
 from ..ros.params import declare_scenario
 from ..ros.run import run_node
 
@@ -92,14 +92,27 @@ def fix_config(o: UsblDriverOptions, scenario) -> FixConfig:
                      max_latency=o.max_latency_s, max_attitude_gap=o.max_attitude_gap_s)
 
 
-class UsblDriver(Node):
-    """USBL device driver: one reader thread, parsing and publishing in the executor."""
+class UsblDriver(ManagedNode):
+    """
+    USBL device driver (lifecycle): a reader thread, parsing and publishing in the executor.
+
+    configure: the parameters read and checked, the transport opened by the reader
+    thread; activate: fixes published; deactivate: quiet (lines still read, counted as
+    dropped_inactive); cleanup and shutdown: the reader stopped, the transport closed.
+    """
 
     def __init__(self, **kwargs):
         super().__init__('usbl_driver', **kwargs)
         self.reader = None
-        self.scenario, self.opts = declare_scenario(self, UsblDriverOptions, reads=DRIVER_READS)
-        o = self.opts
+        self.scenario = self.opts = None
+        self.start()
+
+    def configure(self):
+        """Read and check the parameters, make publishers and the queue, open the link."""
+        if self.scenario is None:  # read-only parameters: declared once, kept on cleanup
+            self.scenario, self.opts = declare_scenario(self, UsblDriverOptions,
+                                                        reads=DRIVER_READS)
+        o, own = self.opts, self.own
         check_driver_options(o)
         try:
             self.cfg = fix_config(o, self.scenario)
@@ -117,25 +130,36 @@ class UsblDriver(Node):
         self.attitude = AttitudeHistory()
         self.link = LinkStatus()
         self.msgs = {side: PointStamped() for side in SIDES}
-        self.pubs = {side: self.create_publisher(PointStamped, f'usbl/{side}', qos.SENSOR)
+        self.pubs = {side: own(self.create_lifecycle_publisher(PointStamped, f'usbl/{side}',
+                                                               qos.SENSOR))
                      for side in SIDES}
         msg_type = Imu if o.heading_type == 'imu' else Odometry
-        self.create_subscription(msg_type, o.heading_topic, self.on_attitude, qos.SENSOR)
+        own(self.create_subscription(msg_type, o.heading_topic, self.on_attitude, qos.SENSOR))
         self.health = Health(self, 'usbl driver', o.diagnostics_period_s)
+        own(self.health.pub)
+        own(self.health.timer)
         for side in SIDES:
             self.health.count(f'fixes.{side}', 0)
         self.health.set_status(DiagnosticStatus.WARN, 'not connected yet',
                                transport=o.transport, format=o.format)
         self.lines = queue.Queue(maxsize=o.queue_size)
         self.overflows = 0  # lines the reader could not queue (written by the reader)
-        self.guard = self.create_guard_condition(self.drain)
+        self.guard = own(self.create_guard_condition(self.drain), self.destroy_guard_condition)
         self.last_line_t = None  # steady time [s] of the last line (stale_after_s)
         self.t_started = time.monotonic()
-        self.create_timer(o.diagnostics_period_s, self.update_health,
-                          clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        own(self.create_timer(o.diagnostics_period_s, self.update_health,
+                              clock=RclClock(clock_type=ClockType.STEADY_TIME)))
+        self.announce({'transport': o.transport, 'format': o.format,
+                       'suite': self.scenario.station.suite, 'left_id': o.left_id,
+                       'right_id': o.right_id, 'frame': self.scenario.safety.frame_id})
         self.reader = LinkReader(transport, self.on_line, self.on_link_status, o.max_line,
                                  backoff, now=self.now_s)
         self.reader.start()
+
+    def release(self):
+        """Stop the reader (it closes the transport), then destroy what configure made."""
+        self.close()
+        self.release_owned()
 
     # --- reader thread side: quick and thread-safe -----------------------------------
 
@@ -190,6 +214,9 @@ class UsblDriver(Node):
     def handle_line(self, line: bytes, t_recv: float):
         """Parse, convert and publish one line, or count why it was dropped."""
         self.health.count('lines')
+        if not self.active:
+            self.health.count('dropped_inactive')
+            return
         self.last_line_t = time.monotonic()
         result = parse_line(line, self.opts.format, self.parser_cfg)
         if not is_fix(result):
@@ -244,6 +271,7 @@ class UsblDriver(Node):
         """Stop the reader thread, which closes the link; safe to call twice."""
         if self.reader is not None:
             self.reader.stop()
+            self.reader = None
 
     def destroy_node(self):
         """Stop the reader, then destroy the node."""

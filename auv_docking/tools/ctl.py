@@ -7,11 +7,15 @@ docking_ctl: start, abort, check and watch docking on a live docking_controller.
   docking_ctl watch              stage, range, l_x, l_y, alpha_1, commands and faults as
                                  they change: refreshed in place on a terminal, one line
                                  per update when piped
+  docking_ctl lifecycle [TRANSITION] [--node NAME]
+                                 the managed node's lifecycle state, or drive a transition:
+                                 configure, activate, deactivate, cleanup, shutdown
 
 With a ROS install the same is `ros2 service call /docking/start std_srvs/srv/Trigger`,
-`ros2 service call /docking/abort std_srvs/srv/Trigger` and `ros2 topic echo
-/docking/state`. Exit code 0 on success; 1 when the node does not answer within
---timeout or refuses (one line on stderr saying so); 2 for bad arguments.
+`ros2 service call /docking/abort std_srvs/srv/Trigger`, `ros2 topic echo
+/docking/state` and `ros2 lifecycle get|set /docking_controller [TRANSITION]`. Exit
+code 0 on success; 1 when the node does not answer within --timeout or refuses (one
+line on stderr saying so); 2 for bad arguments.
 """
 
 import argparse
@@ -24,6 +28,7 @@ from .options import HelpFormatter
 
 END_STAGES = ('docked', 'aborted', 'declined')
 IDLE_STAGES = ('idle',) + END_STAGES  # no step, no docking/errors
+TRANSITIONS = ('configure', 'activate', 'deactivate', 'cleanup', 'shutdown')  # rcl's labels
 
 
 def _common(suppress: bool):
@@ -58,6 +63,12 @@ def build_parser():
                    help='stop after N updates (default: never)')
     w.add_argument('--until-end', action='store_true',
                    help='stop when the stage is docked, aborted or declined')
+    lc = sub.add_parser('lifecycle', help="print a managed node's lifecycle state, or drive "
+                                          'a transition', **kw)
+    lc.add_argument('transition', nargs='?', choices=TRANSITIONS,
+                    help='the transition to drive (default: print the state)')
+    lc.add_argument('--node', default='docking_controller',
+                    help='the managed node (default docking_controller; or usbl_driver)')
     return p
 
 
@@ -155,6 +166,33 @@ class Ctl:
             raise CtlError(f'{srv} refused: {res.message}')
         return res.message
 
+    def lifecycle(self, node: str, transition):
+        """Drive transition (a label) on node, or None: return its lifecycle state label."""
+        from lifecycle_msgs.srv import ChangeState, GetState
+        base = _topic(self.args.namespace, node)
+        t = self.args.timeout
+        if transition is not None:
+            client = self.node.create_client(ChangeState, f'{base}/change_state')
+            if not self.spin_until(client.service_is_ready, t):
+                raise CtlError(f'{base}/change_state: no managed {node} answered within '
+                               f'{t:g} s (is it running? {_where()})')
+            req = ChangeState.Request()
+            req.transition.label = transition
+            fut = client.call_async(req)
+            if not self.spin_until(fut.done, t):
+                raise CtlError(f'{base}/change_state: no response within {t:g} s')
+            if not fut.result().success:
+                raise CtlError(f'{node} refused {transition} from {self.lifecycle(node, None)} '
+                               '(see its log)')
+        client = self.node.create_client(GetState, f'{base}/get_state')
+        if not self.spin_until(client.service_is_ready, t):
+            raise CtlError(f'{base}/get_state: no managed {node} answered within {t:g} s '
+                           f'(is it running? {_where()})')
+        fut = client.call_async(GetState.Request())
+        if not self.spin_until(fut.done, t):
+            raise CtlError(f'{base}/get_state: no response within {t:g} s')
+        return fut.result().current_state.label
+
     def state_sub(self, got: list):
         """Subscribe to docking/state (latched) into got; return the topic name."""
         from diagnostic_msgs.msg import DiagnosticStatus
@@ -242,6 +280,8 @@ def main(argv=None):
             _status(ctl)
         elif args.command == 'watch':
             _watch(ctl, args, sys.stdout)
+        elif args.command == 'lifecycle':
+            print(f'{args.node}: {ctl.lifecycle(args.node, args.transition)}')
         else:
             print(f'{_topic(args.namespace, "docking/" + args.command)}: ok, '
                   f'{ctl.trigger("docking/" + args.command)}')
