@@ -31,6 +31,7 @@ import time
 import rclpy
 import rclpy.clock
 from rclpy.context import Context
+import rclpy.logging
 from rclpy.node import Node
 import rclpy.task
 import yaml
@@ -244,6 +245,11 @@ class Graph:
             from .nodes.docking_controller import DockingController
             from .nodes.plant_simulator import PlantSimulator
             from .nodes.usbl_simulator import UsblSimulator
+            # In one process the nodes' INFO lines would run into the tool's own output:
+            # only WARN and above are printed (and sent to /rosout); with processes each
+            # node's log is its own (AUV_DOCKING_NODE_LOGS).
+            for name in NODES:
+                rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
             for cls in (PlantSimulator, UsblSimulator, DockingController):
                 self.nodes.append(cls(context=context, cli_args=args))
 
@@ -273,6 +279,9 @@ class Graph:
         """Stop the nodes: destroy in-process nodes; SIGTERM the processes and wait."""
         for n in self.nodes:
             n.destroy_node()
+        if self.nodes:  # back to the default level for nodes made later in this process
+            for name in NODES:
+                rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.UNSET)
         for p in self.procs:  # SIGTERM: a node still starting (before its handlers) dies
             if p.poll() is None:  # quietly, where SIGINT would print a traceback
                 p.send_signal(signal.SIGTERM)

@@ -45,7 +45,8 @@ def test_feed_publishes_at_its_rate_with_trail_and_vehicle():
     poses = [(-50.0 + 0.02 * k, 10.0 - 0.01 * k, 0.3) for k in range(300)]  # 3 s
     for k, p in enumerate(poses):
         feed.on_step(k * period, _measure(s, *p))
-    assert [m.markers[0].header.stamp.sec + m.markers[0].header.stamp.nanosec * 1e-9
+    # (the fixed markers are built once and restamped: the trail's stamp is this array's)
+    assert [m.markers[TRAIL].header.stamp.sec + m.markers[TRAIL].header.stamp.nanosec * 1e-9
             for m in pub.sent] == pytest.approx([0.0, 0.5, 1.0, 1.5, 2.0, 2.5])
     last = {m.id: m for m in pub.sent[-1].markers}
     assert {m.header.frame_id for m in last.values()} == {'station'}
@@ -60,8 +61,8 @@ def test_feed_publishes_at_its_rate_with_trail_and_vehicle():
         assert any(math.hypot(x - px, y - py) < 1e-9 for px, py, _ in poses)
     v = last[VEHICLE]
     psi = 2.0 * math.atan2(v.pose.orientation.z, v.pose.orientation.w)
-    k = round((pub.sent[-1].markers[0].header.stamp.sec * 1e9
-               + pub.sent[-1].markers[0].header.stamp.nanosec) / period)
+    k = round((pub.sent[-1].markers[TRAIL].header.stamp.sec * 1e9
+               + pub.sent[-1].markers[TRAIL].header.stamp.nanosec) / period)
     assert (v.pose.position.x, v.pose.position.y, psi) == pytest.approx(poses[k], abs=1e-9)
 
 

@@ -117,7 +117,7 @@ class DockingController(ManagedNode):
             self.timer = self.own(self.create_timer(self.period, self.on_timer))
         if self.opts.autostart and self.rt.stage == Stage.IDLE:
             self.rt.start(self.now_s())
-        self.publish_state()
+            self.publish_state()
 
     def deactivate(self):
         """Send one zero wrench if docking, stop the timer: quiet until activated again."""
