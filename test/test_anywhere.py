@@ -1,5 +1,6 @@
 """Docking from anywhere (approach.mode anywhere), and the paper mode left unchanged."""
 
+from dataclasses import replace
 import math
 
 from auv_docking.config import load_scenario
@@ -73,10 +74,10 @@ def test_controller_step_uses_homing():
     x = [10.0, -100.0, math.radians(90.0), 1.0, 0.0, 0.0]
     cs, out = controller.step(cs, measure(x, s), 0.0, 0.1, s)
     assert cs.side == -1.0 and out.terms is not None and cs.l_x_bar < 0.0
-    cs2 = controller.replace(cs, l_x_bar=60.0, l_y_bar=10.0)
+    cs2 = replace(cs, l_x_bar=60.0, l_y_bar=10.0)
     cs2, _ = controller.step(cs2, measure(x, s), 0.1, 0.1, s)
     assert cs2.sup.stage == Stage.HOMING  # no hand-over while the side settles (5 s)
-    cs2 = controller.replace(cs2, l_x_bar=60.0, l_y_bar=10.0)
+    cs2 = replace(cs2, l_x_bar=60.0, l_y_bar=10.0)
     cs2, _ = controller.step(cs2, measure(x, s), 5.0, 0.1, s)
     assert cs2.sup.stage == Stage.STAGE1 and cs2.sup.t_handover == 5.0
 

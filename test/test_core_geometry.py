@@ -2,7 +2,8 @@
 
 import math
 
-from auv_docking.core.geometry import body_to_world, rot, skew, world_to_body, wrap_angle
+from auv_docking.core.geometry import (body_to_world, rot, skew, world_to_body, wrap_angle,
+                                       yaw_of_quaternion)
 from auv_docking.core.params import Scenario
 from auv_docking.core.stage1 import alpha_1
 from auv_docking.core.stage2 import distances
@@ -78,9 +79,24 @@ def test_frames_round_trip_and_rotation_derivative(px, py, qx, qy, psi):
 
 @given(a=st.floats(-50.0, 50.0))
 def test_wrap_angle_range(a):
-    """Check wrap_angle lands in (-pi, pi] and keeps the angle modulo 2 pi."""
+    """
+    Check wrap_angle lands in (-pi, pi], keeps the angle modulo 2 pi, and is exact inside.
+
+    An angle already in (-pi, pi] comes back to the bit: the observer's wrap was on
+    [-pi, pi) before, and the two agree bit for bit except at -pi itself.
+    """
     w = wrap_angle(a)
     assert -math.pi < w <= math.pi
     assert math.cos(w) == pytest.approx(math.cos(a), abs=1e-9)
     assert math.sin(w) == pytest.approx(math.sin(a), abs=1e-9)
-    assert wrap_angle(-math.pi) == math.pi
+    if -math.pi < a <= math.pi:
+        assert w == a
+    assert wrap_angle(-math.pi) == math.pi and wrap_angle(math.pi) == math.pi
+    assert wrap_angle(3.0 * math.pi) == pytest.approx(math.pi)
+
+
+@pytest.mark.parametrize('yaw', [0.0, 0.4, -2.0, math.pi, 3.0])
+def test_yaw_of_quaternion(yaw):
+    """Check yaw_of_quaternion inverts the planar quaternion (0, 0, sin(yaw/2), cos(yaw/2))."""
+    got = yaw_of_quaternion(0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+    assert wrap_angle(got - yaw) == pytest.approx(0.0, abs=1e-12)

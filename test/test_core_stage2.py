@@ -148,7 +148,7 @@ def test_l_and_alpha_1_rates_along_kinematic_path(x0):
         rates.append((-(c * u + s * v), -(-s * u + c * v), -w))
     rates = np.array(rates)
     assert_fd(lx_ly, rates[:, :2])
-    d_a1 = wrap_angle(a1[2:] - a1[:-2]) / (2.0 * H)
+    d_a1 = np.array([wrap_angle(d) for d in a1[2:] - a1[:-2]]) / (2.0 * H)
     np.testing.assert_allclose(d_a1, rates[1:-1, 2], rtol=0.0, atol=1e-7)
 
 

@@ -6,6 +6,7 @@ from auv_docking.config import load_scenario
 from auv_docking.core import controller, observer
 from auv_docking.core.batch import simulate_batch
 from auv_docking.core.campaign import sample_starts
+from auv_docking.core.geometry import wrap_angle
 from auv_docking.core.params import ParameterError
 from auv_docking.core.simulate import COL, simulate
 from auv_docking.core.stage1 import alpha_1
@@ -71,8 +72,8 @@ def test_continuous_errors_decay_at_the_rates():
     true = observer.from_fixes(*_meas(s, t)[:2])
     assert math.hypot(o[0] - true[0], o[1] - true[1]) == pytest.approx(
         e0[0] * math.exp(-0.3 * t), rel=1e-6)
-    assert observer.wrap(o[2] - true[2]) == pytest.approx(e0[1] * math.exp(-0.05 * t),
-                                                          rel=1e-6)
+    assert wrap_angle(o[2] - true[2]) == pytest.approx(e0[1] * math.exp(-0.05 * t),
+                                                       rel=1e-6)
 
 
 def test_discrete_step_is_exact_and_contracts_by_exp_minus_k_h():
@@ -157,9 +158,9 @@ def test_controller_restarts_the_observer_after_a_gap():
     m = measure([10.0, -100.0, math.radians(90.0), 1.0, 0.0, 0.0], s)
     cs, _ = controller.step(cs, m, 0.0, 0.1, s)
     cs, _ = controller.step(cs, m, 0.1, 0.1, s)
-    assert cs.obs[0] == 0.1 and cs.obs[7] == 0.0
+    assert cs.obs.t == 0.1 and cs.obs.t_start == 0.0
     cs, _ = controller.step(cs, m, 0.1 + s.safety.usbl_timeout + 0.5, 0.1, s)
-    assert cs.obs[7] == cs.obs[0]  # started again from the fixes
+    assert cs.obs.t_start == cs.obs.t  # started again from the fixes
 
 
 def test_side_follows_the_fixes_while_settling_then_is_fixed():
@@ -252,15 +253,8 @@ def test_one_rate_alone_runs_the_observer_on_that_part_only(kc, kb):
     b0, b1 = observer.from_fixes(m0.t_l, m0.t_r)[2], observer.from_fixes(*out.m[:2])[2]
     c_out = observer.from_fixes(*out.m[:2])[:2]
     if kb > 0.0:  # the bearing moved by a fraction of the step, the midpoint by all of it
-        assert observer.wrap(b1 - b0) == pytest.approx(0.4 * g, rel=1e-9)
+        assert wrap_angle(b1 - b0) == pytest.approx(0.4 * g, rel=1e-9)
         assert c_out == pytest.approx(mid, abs=1e-9)
     else:
-        assert observer.wrap(b1 - b0) == pytest.approx(0.4, rel=1e-9)
+        assert wrap_angle(b1 - b0) == pytest.approx(0.4, rel=1e-9)
         assert c_out == pytest.approx((mid[0] - 3.0 + 3.0 * g, mid[1]), abs=1e-9)
-
-
-def test_wrap():
-    for a in (0.3, -2.9, 3.0 * math.pi / 2, -7.0, 100.0):
-        w = observer.wrap(a)
-        assert -math.pi <= w < math.pi and math.sin(w) == pytest.approx(math.sin(a)) \
-            and math.cos(w) == pytest.approx(math.cos(a))

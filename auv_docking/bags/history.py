@@ -24,6 +24,7 @@ import numpy as np
 from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
 from ..core.fixes import propagate
+from ..core.geometry import yaw_of_quaternion
 from ..ros import cdr
 
 TOPICS = {'odom': 'sim/odom', 'twist': 'nav/twist', 'cmd': 'cmd/wrench',
@@ -155,9 +156,7 @@ def _decode(role, raw, msgtype):
     try:
         t_ns, vals = LAYOUT[role].unpack(raw)
         if role == 'odom':
-            q = vals[3:7]
-            psi = math.atan2(2.0 * (q[3] * q[2] + q[0] * q[1]),
-                             1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]))
+            psi = yaw_of_quaternion(*vals[3:7])
             return t_ns, (vals[0], vals[1], psi, vals[7], vals[8], vals[12])
         if role in ('left', 'right'):
             return t_ns, vals[:2]
@@ -167,7 +166,7 @@ def _decode(role, raw, msgtype):
         t_ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
         if role == 'odom':
             q, tw = m.pose.pose.orientation, m.twist.twist
-            psi = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+            psi = yaw_of_quaternion(q.x, q.y, q.z, q.w)
             return t_ns, (m.pose.pose.position.x, m.pose.pose.position.y, psi, tw.linear.x,
                           tw.linear.y, tw.angular.z)
         if role in ('left', 'right'):

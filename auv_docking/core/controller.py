@@ -3,10 +3,10 @@ The two-stage docking controller as a pure, discrete-time step (what the node ru
 
 `law` evaluates the active stage's law; `step` adds the supervisor, the stage-2
 profile, the adaptation (explicit Euler over the step) and the actuation stage. The
-offline simulator's continuous mode uses `law` inside RK4 instead of `step`.
+offline continuous loop (core.loop) calls the same law functions inside RK4 instead.
 """
 
-from dataclasses import dataclass, replace  # noqa: F401 (replace re-exported)
+from dataclasses import dataclass, replace
 
 from . import actuation
 from . import approach
@@ -35,7 +35,7 @@ class ControllerState:
     side: float = 0.0  # homing side sigma (+1/-1), 0 until the first fix (mode anywhere)
     l_x_bar: float = 0.0  # [m] low-passed l_x of the homing hand-over (mode anywhere)
     l_y_bar: float = 0.0  # [m] low-passed |l_y| of the hand-over, from the first fix
-    obs: tuple | None = None  # station observer: t, c_x, c_y, b, u, v, w, t_start (SI)
+    obs: observer.Memory | None = None  # station observer, between steps
 
 
 @dataclass(frozen=True)
@@ -120,14 +120,14 @@ def observe(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     after a gap longer than safety.usbl_timeout (a safe state stops the steps).
     """
     o = cs.obs
-    h = -1.0 if o is None else t - o[0]
+    h = -1.0 if o is None else t - o.t
     if 0.0 <= h <= s.safety.usbl_timeout:
-        t0 = o[7]
-        x = observer.step(o[1:4], m, h, o[4:7], t - t0, s.usbl)
+        t0 = o.t_start
+        x = observer.step(o.state, m, h, o.vel, t - t0, s.usbl)
     else:
         t0 = t
         x = observer.from_fixes(m.t_l, m.t_r)
-    cs = replace(cs, obs=(t, *x, m.u, m.v, m.w, t0))
+    cs = replace(cs, obs=observer.Memory(t, x, (m.u, m.v, m.w), t0))
     return cs, observer.estimate(x, m, s.usbl, baseline(s.station))
 
 

@@ -1,5 +1,7 @@
 """
-Planar geometry of the paper: S(), rotations, angle wrap.
+Planar geometry of the paper: S(), rotations, angle wrap, yaw of a quaternion.
+
+The package's one home for these: angles are wrapped to (-pi, pi] by `wrap_angle`.
 
 Frames follow the paper and REP-103: body x forward, y left (FLU); world x, y with
 yaw counter-clockwise from the world x axis, so that R_dot = R S(omega).
@@ -23,11 +25,18 @@ def rot(psi: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def wrap_angle(a):
-    """Wrap an angle [rad] (scalar or array) to (-pi, pi]."""
-    w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
-    w = np.where(w == -math.pi, math.pi, w)
-    return float(w) if np.ndim(w) == 0 else w
+TWO_PI = 2.0 * math.pi
+
+
+@jitable
+def wrap_angle(a: float) -> float:
+    """Return the angle a [rad] wrapped to (-pi, pi] (a itself when it is inside)."""
+    return a - TWO_PI * math.ceil((a - math.pi) / TWO_PI)
+
+
+def yaw_of_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Return the yaw [rad] of a unit quaternion (x, y, z, w): z-y'-x'' order, (-pi, pi]."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @jitable

@@ -27,38 +27,42 @@ TAU0 of fixes), and settles to k after 1/k - TAU0: a Kalman filter's start from 
 unknown state, with its steady gain thereafter.
 
 A rate of 0 leaves that part as measured; both 0 (the default) is the paper (off).
-Continuous mode integrates (c, b) with the plant (simulate, core.batch); the discrete
+Continuous mode integrates (c, b) with the plant (core.loop); the discrete
 controller (controller.step) propagates (c, b) exactly over its period h with the
 velocity averaged over the period, then blends with g = 1 - exp(-k(tau) h), the exact
 solution of the correction for a fix held over h.
 """
 
 import math
+from typing import NamedTuple
 
 from .fixes import propagate
+from .geometry import wrap_angle
 from .jit import jitable
 from .usbl import from_single, Measurement
 
 TAU0 = 0.1  # [s] weight of the first fix in the running mean of the start
-TWO_PI = 2.0 * math.pi
+
+
+class Memory(NamedTuple):
+    """What the discrete observer (controller.observe) keeps from one step to the next."""
+
+    t: float  # [s] time of its last step
+    state: tuple  # (c_x, c_y [m], b [rad]) at t
+    vel: tuple  # (u, v [m/s], w [rad/s]) seen at t
+    t_start: float  # [s] when it last started from the fixes
 
 
 @jitable
-def enabled(u) -> bool:
-    """Return whether the observer runs (u: the usbl parameter section)."""
-    return u.observer_rate > 0.0 or u.observer_bearing_rate > 0.0
+def enabled(usbl) -> bool:
+    """Return whether the observer runs (usbl: the usbl parameter section)."""
+    return usbl.observer_rate > 0.0 or usbl.observer_bearing_rate > 0.0
 
 
 @jitable
 def gain(k: float, tau: float) -> float:
     """Return the observer gain k(tau) = max(k, 1/(tau + TAU0)) [1/s] tau [s] after start."""
     return max(k, 1.0 / (max(tau, 0.0) + TAU0))
-
-
-@jitable
-def wrap(a: float) -> float:
-    """Return the angle a [rad] wrapped to [-pi, pi)."""
-    return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
 
 
 @jitable
@@ -69,17 +73,17 @@ def from_fixes(t_l, t_r):
 
 
 @jitable
-def estimate(o, m, u, L_t: float):
+def estimate(o, m, usbl, L_t: float):
     """
     Return the Measurement the laws see: the observer's fixes, m's velocities.
 
     o = (c_x, c_y, b); a part whose rate is 0 is taken from the fixes of m as they are.
     """
-    if u.observer_rate > 0.0:
+    if usbl.observer_rate > 0.0:
         cx, cy = o[0], o[1]
     else:
         cx, cy = 0.5 * (m.t_l[0] + m.t_r[0]), 0.5 * (m.t_l[1] + m.t_r[1])
-    if u.observer_bearing_rate > 0.0:
+    if usbl.observer_bearing_rate > 0.0:
         b = o[2]
     else:
         b = math.atan2(m.t_l[1] - m.t_r[1], m.t_l[0] - m.t_r[0])
@@ -89,17 +93,17 @@ def estimate(o, m, u, L_t: float):
 
 
 @jitable
-def rates(o, m, tau: float, u):
+def rates(o, m, tau: float, usbl):
     """Return (c_x_dot, c_y_dot, b_dot) at tau [s] after the start; fixes, velocities m."""
     s = from_fixes(m.t_l, m.t_r)
-    kc, kb = gain(u.observer_rate, tau), gain(u.observer_bearing_rate, tau)
+    kc, kb = gain(usbl.observer_rate, tau), gain(usbl.observer_bearing_rate, tau)
     # -S(w) c = (w c_y, -w c_x)
     return (m.w * o[1] - m.u + kc * (s[0] - o[0]),
             -m.w * o[0] - m.v + kc * (s[1] - o[1]),
-            -m.w + kb * wrap(s[2] - o[2]))
+            -m.w + kb * wrap_angle(s[2] - o[2]))
 
 
-def step(o, m, h: float, vel, tau: float, u):
+def step(o, m, h: float, vel, tau: float, usbl):
     """
     Return the observer state after a period of h [s] ending with the fixes of m.
 
@@ -111,6 +115,7 @@ def step(o, m, h: float, vel, tau: float, u):
     cx, cy = propagate((o[0], o[1]), h, ua, va, wa)
     b = o[2] - wa * h
     s = from_fixes(m.t_l, m.t_r)
-    gc = 1.0 - math.exp(-gain(u.observer_rate, tau) * h)
-    gb = 1.0 - math.exp(-gain(u.observer_bearing_rate, tau) * h)
-    return (cx + gc * (s[0] - cx), cy + gc * (s[1] - cy), wrap(b + gb * wrap(s[2] - b)))
+    gc = 1.0 - math.exp(-gain(usbl.observer_rate, tau) * h)
+    gb = 1.0 - math.exp(-gain(usbl.observer_bearing_rate, tau) * h)
+    return (cx + gc * (s[0] - cx), cy + gc * (s[1] - cy),
+            wrap_angle(b + gb * wrap_angle(s[2] - b)))

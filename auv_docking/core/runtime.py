@@ -30,7 +30,7 @@ A stage-2 overshoot (l_x < -safety.overshoot_margin within the station's width, 
 safety.overshoot_hold) aborts.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 from . import controller
@@ -141,13 +141,13 @@ class ControllerRuntime:
         """Engage the docking from idle; return whether it started."""
         if self.stage != Stage.IDLE:
             return False
-        self.cs = controller.replace(self.cs, sup=sup.start(
+        self.cs = replace(self.cs, sup=sup.start(
             self.cs.sup, t, homing=self.s.approach.mode == 'anywhere'))
         return True
 
     def abort(self, t: float, why: str):
         """Abort the docking (terminal)."""
-        self.cs = controller.replace(self.cs, sup=sup.abort(self.cs.sup, t, why))
+        self.cs = replace(self.cs, sup=sup.abort(self.cs.sup, t, why))
 
     def current_faults(self, t: float) -> tuple:
         """Return the faults that hold at time t [s]."""

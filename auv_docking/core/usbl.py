@@ -117,15 +117,13 @@ def measure(x, s: Scenario, nz=None) -> Measurement:
     the known I_d and the (noisy) heading.
     """
     p, psi = (x[0], x[1]), x[2]
-    c, s_ = math.cos(psi), math.sin(psi)
+    c, sn = math.cos(psi), math.sin(psi)
     cx, cy = s.current.x, s.current.y
-    u = x[3] + c * cx + s_ * cy
-    v = x[4] - s_ * cx + c * cy
+    u = x[3] + c * cx + sn * cy  # + R^T V_c
+    v = x[4] - sn * cx + c * cy
     w = x[5]
-    (lx, ly), (rx, ry) = s.station.t_l, s.station.t_r
-    ax, ay, bx, by = lx - p[0], ly - p[1], rx - p[0], ry - p[1]
-    t_l = (c * ax + s_ * ay, -s_ * ax + c * ay)
-    t_r = (c * bx + s_ * by, -s_ * bx + c * by)
+    t_l = world_to_body(s.station.t_l, p, psi)
+    t_r = world_to_body(s.station.t_r, p, psi)
     if is_choice(s.station.suite, 'transponder_and_direction'):
         t_s, _ = to_single(t_l, t_r)
         if nz is not None:

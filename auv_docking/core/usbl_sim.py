@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .geometry import wrap_angle
+from .geometry import world_to_body, wrap_angle
 from .params import Scenario
 from .usbl import (baseline, direction_of_arrival, from_single, measure, noise_row,
                    noise_table, to_single, transponders_body)
@@ -61,17 +61,17 @@ class UsblSimulator:
 
     def pings_until(self, t: float):
         """Yield (ping time, sides) up to t: both at k/rate, or right at (k + 1/2)/rate."""
-        u = self.s.usbl
+        usbl = self.s.usbl
         while True:
             k, half = divmod(self.next_ping, 2)
-            if u.sequential:
-                t_e = (k + 0.5 * half) / u.rate_hz
+            if usbl.sequential:
+                t_e = (k + 0.5 * half) / usbl.rate_hz
                 sides = ('right',) if half else ('left',)
             else:
                 if half:
                     self.next_ping += 1
                     continue
-                t_e, sides = k / u.rate_hz, ('left', 'right')
+                t_e, sides = k / usbl.rate_hz, ('left', 'right')
             if t_e > t + 1e-12:
                 return
             self.next_ping += 1
@@ -96,8 +96,7 @@ class UsblSimulator:
             if q is None:
                 return []
             d_w = direction_of_arrival(s.station)
-            c, sn = math.cos(pose[2]), math.sin(pose[2])
-            d = (c * d_w[0] + sn * d_w[1], -sn * d_w[0] + c * d_w[1])
+            d = world_to_body(d_w, (0.0, 0.0), pose[2])
             lf, rf = from_single(q, d, baseline(s.station))
             t_d = t_p + self.delay(t_s)
             return [SimFix('left', t_p, t_d, lf), SimFix('right', t_p, t_d, rf)]
@@ -111,26 +110,26 @@ class UsblSimulator:
 
     def blacked_out(self, t: float) -> bool:
         """Tell whether t [s] is inside the simulated blackout."""
-        u = self.s.usbl
-        return u.blackout_duration > 0.0 and \
-            u.blackout_start <= t < u.blackout_start + u.blackout_duration
+        usbl = self.s.usbl
+        return usbl.blackout_duration > 0.0 and \
+            usbl.blackout_start <= t < usbl.blackout_start + usbl.blackout_duration
 
     def delay(self, p) -> float:
         """Return the acoustic round trip 2 r / c [s] of a fix (0 without travel_time)."""
-        u = self.s.usbl
-        return 2.0 * math.hypot(p[0], p[1]) / u.sound_speed if u.travel_time else 0.0
+        usbl = self.s.usbl
+        return 2.0 * math.hypot(p[0], p[1]) / usbl.sound_speed if usbl.travel_time else 0.0
 
     def corrupt(self, p):
         """Return p with noise and maybe a wild point, or None for a dropout."""
-        s, u = self.s, self.s.usbl
+        s, usbl = self.s, self.s.usbl
         r = self.rng.random(2)
-        if r[0] < u.dropout_prob:
+        if r[0] < usbl.dropout_prob:
             return None
         q = (p[0], p[1])
         if s.noise.enabled:
             e = self.rng.standard_normal(2) * s.noise.usbl_std
             q = (q[0] + e[0], q[1] + e[1])
-        if r[1] < u.outlier_prob:
+        if r[1] < usbl.outlier_prob:
             a = self.rng.random() * 2.0 * math.pi
-            q = (q[0] + u.outlier_size * math.cos(a), q[1] + u.outlier_size * math.sin(a))
+            q = (q[0] + usbl.outlier_size * math.cos(a), q[1] + usbl.outlier_size * math.sin(a))
         return q

@@ -30,8 +30,8 @@ def phi_v(u: float, v: float):
     """
     Return the surge-sway damping regressor, 4x2 as rows: phi_v^T psi_v is the force.
 
-    phi_v^T psi_v = [D_u u + D_u|u| |u| u, D_v v + D_v|v| |v| v] (PAPER_NOTES reading of
-    Sec. 2.2: the regressor contains the velocities).
+    phi_v^T psi_v = [D_u u + D_u|u| |u| u, D_v v + D_v|v| |v| v] (our reading of Sec. 2.2,
+    whose phi_v is not written out: the regressor contains the velocities).
     """
     return ((u, 0.0), (abs(u) * u, 0.0), (0.0, v), (0.0, abs(v) * v))
 

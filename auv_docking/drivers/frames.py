@@ -14,21 +14,16 @@ Conventions (REP-103 / REP-105):
 
 Device frames are documented by the parsers: ``psimssb.py`` (HiPAP vessel frame
 rotated into FLU order) and ``usbllong.py`` (EvoLogics device X/Y/Z, right-handed,
-z up). The rotations here are small private helpers; ``core/geometry.py`` is the
-package's home for S() and rotations once it exists, and these should move there.
+z up). The 3-D attitude helpers live here; the planar geometry (S(), rotations,
+``wrap_angle``) is ``core/geometry.py``'s.
 """
 
 from dataclasses import dataclass, field
 import math
 
+from auv_docking.core.geometry import wrap_angle
 from auv_docking.drivers.fix import UsblFix
 import numpy as np
-
-
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle [rad] to (-pi, pi]."""
-    wrapped = math.remainder(angle, 2.0 * math.pi)  # in [-pi, pi]
-    return math.pi if wrapped == -math.pi else wrapped
 
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:

@@ -8,6 +8,7 @@ from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
 from . import cdr
+from ..core.geometry import yaw_of_quaternion
 from ..core.supervisor import Stage
 
 NS = 1_000_000_000
@@ -86,7 +87,7 @@ def odom_msg(x, t_ns: int, vel=None, out=None) -> Odometry:
 def odom_of(msg: Odometry):
     """Return [x, y, psi, u, v, w] of an Odometry (planar yaw from the quaternion)."""
     q = msg.pose.pose.orientation
-    psi = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    psi = yaw_of_quaternion(q.x, q.y, q.z, q.w)
     tw = msg.twist.twist
     return [msg.pose.pose.position.x, msg.pose.pose.position.y, psi,
             tw.linear.x, tw.linear.y, tw.angular.z]
@@ -127,8 +128,7 @@ def rpy_of_quaternion(q):
     x, y, z, w = x / n, y / n, z / n, w / n
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return (roll, pitch, yaw)
+    return (roll, pitch, yaw_of_quaternion(x, y, z, w))
 
 
 def attitude_of(msg):
@@ -220,5 +220,5 @@ def odom_cdr(x, t_ns: int) -> bytes:
 def odom_of_cdr(raw):
     """Return (t_ns, [x, y, psi, u, v, w]) of Odometry bytes, as odom_of."""
     t_ns, (px, py, _, qx, qy, qz, qw, u, v, _, _, _, w) = cdr.ODOMETRY.unpack(raw)
-    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    psi = yaw_of_quaternion(qx, qy, qz, qw)
     return t_ns, [px, py, psi, u, v, w]
