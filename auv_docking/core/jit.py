@@ -95,11 +95,13 @@ SimT = _tuple_type(SECTIONS['sim'])
 ApproachT = _tuple_type(SECTIONS['approach'])
 UsblT = _tuple_type(SECTIONS['usbl'])
 SafetyT = _tuple_type(SECTIONS['safety'])
+EstimatorT = _tuple_type(SECTIONS['estimator'])
 ScenarioT = _tuple_type(Scenario)
 _TYPES = {'Vehicle': VehicleT, 'Actuation': ActuationT, 'Station': StationT,
           'Stage1': Stage1T, 'Stage2': Stage2T, 'Supervisor': SupervisorT,
           'Initial': InitialT, 'Noise': NoiseT, 'Current': CurrentT, 'Sim': SimT,
-          'Approach': ApproachT, 'Usbl': UsblT, 'Safety': SafetyT, 'Scenario': ScenarioT}
+          'Approach': ApproachT, 'Usbl': UsblT, 'Safety': SafetyT, 'Estimator': EstimatorT,
+          'Scenario': ScenarioT}
 
 
 def as_tuple(obj):

@@ -137,10 +137,55 @@ class Noise:
 
 @dataclass(frozen=True)
 class Current:
-    """Constant ocean current in the world frame (paper's conclusion); zero by default."""
+    """
+    Ocean current of the plant, world frame (paper's conclusion); zero by default.
+
+    The plant's truth only: the controller never reads it (core.current estimates it).
+    Given as x/y or as speed and direction (towards which it flows, CCW from world x,
+    the oceanographic convention), not both. A slowly varying (tidal) current turns
+    at rotation_rate and its strength swings by strength_amplitude over strength_period:
+    V_c(t) = (1 + a sin(2 pi t / T)) R(r t) V_c(0) (core.current.current_at).
+    """
 
     x: float = param(0.0, 'm/s', 'world x component', lo=-5.0, hi=5.0)
     y: float = param(0.0, 'm/s', 'world y component', lo=-5.0, hi=5.0)
+    speed: float = nonneg(0.0, 'm/s', 'speed, with direction_deg (instead of x/y)', hi=5.0)
+    direction_deg: float = param(0.0, 'deg', 'direction it flows towards, CCW from world x',
+                                 lo=-360.0, hi=360.0)
+    rotation_rate: float = param(0.0, 'deg/min', 'tidal rotation of the direction (CCW > 0)',
+                                 lo=-360.0, hi=360.0)
+    strength_amplitude: float = param(0.0, '', 'relative swing of the strength', lo=0.0,
+                                      hi=1.0)
+    strength_period: float = positive(1800.0, 's', 'period of the strength swing', hi=1e6)
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """
+    Onboard current estimate, counteraction and safe decline (core.current); off = paper.
+
+    The controller's own: it estimates the current from its fixes, over-ground body
+    velocities, the applied wrench and the vehicle model; it never reads `current.*`.
+    """
+
+    enabled: bool = param(False, '', 'estimate the current and counteract it')
+    velocity_gain: float = positive(1.0, '1/s', 'observer gain on the over-ground velocity '
+                                    'error', hi=100.0)
+    current_gain: float = positive(0.5, '1/s', 'adaptation gain of the current estimate',
+                                   hi=100.0)
+    decline: bool = param(True, '', 'decline when the cross-track current exceeds the '
+                          'sway authority')
+    decline_ratio: float = param(0.95, '', 'decline above this fraction of the authority '
+                                 'limit', lo=0.0, hi=10.0, lo_open=True)
+    resume_ratio: float = param(0.85, '', 'resume below this fraction (hysteresis, < '
+                                'decline_ratio)', lo=0.0, hi=10.0)
+    settle_time: float = nonneg(30.0, 's', 'no decline decision before the estimate has run '
+                                'this long', hi=3600.0)
+    hold_margin: float = nonneg(10.0, 'm', 'declined: hold at least this far outside the '
+                                'switch range; closer, stage 1 is committed (no decline)',
+                                hi=1000.0)
+    filter_velocity: bool = param(True, '', "laws use the estimator's over-ground velocity "
+                                  '(model-based, filtered) instead of the raw DVL')
 
 
 @dataclass(frozen=True)
@@ -243,6 +288,7 @@ SECTIONS = {
     'vehicle': Vehicle, 'actuation': Actuation, 'station': Station, 'stage1': Stage1,
     'stage2': Stage2, 'supervisor': Supervisor, 'initial': Initial, 'noise': Noise,
     'current': Current, 'sim': Sim, 'approach': Approach, 'usbl': Usbl, 'safety': Safety,
+    'estimator': Estimator,
 }
 
 
@@ -263,6 +309,7 @@ class Scenario:
     approach: Approach = field(default_factory=Approach)
     usbl: Usbl = field(default_factory=Usbl)
     safety: Safety = field(default_factory=Safety)
+    estimator: Estimator = field(default_factory=Estimator)
 
     def __post_init__(self):
         """Check what no single field can: cross-field constraints."""
@@ -404,6 +451,20 @@ def check_scenario(s: Scenario) -> None:
             f'safety.max_stamp_ahead = {sf.max_stamp_ahead} s must not exceed '
             f'safety.usbl_timeout ({sf.usbl_timeout}) or velocity_timeout '
             f'({sf.velocity_timeout})')
+    c = s.current
+    if c.speed > 0.0 and (c.x != 0.0 or c.y != 0.0):
+        raise ParameterError(f'current: give x/y ({c.x}, {c.y}) or speed/direction_deg '
+                             f'({c.speed}), not both')
+    if s.estimator.resume_ratio >= s.estimator.decline_ratio:
+        raise ParameterError(
+            f'estimator.resume_ratio = {s.estimator.resume_ratio} must be below '
+            f'estimator.decline_ratio = {s.estimator.decline_ratio} (hysteresis)')
+    if s.estimator.enabled:
+        raise ParameterError('estimator.enabled: the onboard current estimator '
+                             '(core/current.py) is not wired into the controller yet')
+    if c.speed != 0.0 or c.rotation_rate != 0.0 or c.strength_amplitude != 0.0:
+        raise ParameterError('current.speed, rotation_rate, strength_amplitude: not wired '
+                             'into the plant yet (core.current.current_at); give current.x/y')
     if s.sim.control_rate_hz * s.sim.dt > 1.0 + 1e-9:
         raise ParameterError(
             f'sim.control_rate_hz = {s.sim.control_rate_hz} is faster than 1/sim.dt')

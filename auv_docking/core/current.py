@@ -1,0 +1,340 @@
+"""
+Ocean currents (ours, after Section 5 of the paper): estimate onboard, counteract, decline.
+
+Frames. The plant's current V_c is in the world frame (`params.Current`, the truth only:
+the controller never reads it). The controller works in the STATION frame, fixed on the
+seabed: origin at the dock, x along I_t_l - I_t_r (from the right to the left
+transponder: cross-track), y = S(1) x, pointing away from the dock along the approach
+path (the vehicle ahead of the dock has l_x > 0 on +y; along-track). For Section 4's
+station it is the world frame. Seen from the body the baseline t_l - t_r has the bearing
+b = atan2(dy, dx), so a station-frame vector c_s has body components c_b = R(b) c_s.
+
+Model (Fossen 2011, Handbook of Marine Craft Hydrodynamics and Motion Control, Sec. 8.3:
+the hydrodynamics act on the velocity relative to the water, nu_r = nu - nu_c). The DVL
+measures the over-ground body velocity nu = (u, v) (bottom track, `usbl.measure`); the
+plant is eq. (3) on nu_r = nu - c_b, and a current fixed in the world has body components
+with c_b_dot = -S(w) c_b. So, per axis of M = diag(M_u, M_v):
+    M_u u_r_dot =  w M_v v_r - D_u(u_r) + tau_u,    u_dot = u_r_dot + w c_by
+    M_v v_r_dot = -w M_u u_r - D_v(v_r) + tau_v,    v_dot = v_r_dot - w c_bx.
+
+Estimator: a nonlinear observer with adaptive bias estimation (Fossen 2011, ch. 11:
+observers with bias/current estimation; the current enters as a slowly varying bias in
+the velocity dynamics). State o = (u_hat, v_hat, c_sx, c_sy): predicted over-ground
+velocity and the station-frame current. With e = nu - nu_hat (measured minus predicted),
+    nu_hat_dot = [model above at nu_r = nu_hat - R(b) c_hat_s] + k_v e
+    c_hat_s_dot = k_c R(b)^T e.
+Linearised per axis with damping slope g = D'(nu_r)/M [1/s] the errors obey
+e_dot = -(g + k_v) e + g c_tilde, c_tilde_dot = -k_c e: s^2 + (g + k_v) s + k_c g, stable
+for any k_v, k_c > 0 wherever the damping slope is positive. The current is observable
+through the damping (and the Coriolis term while turning): well in sway (g >= D_v/M_v =
+0.155 1/s for Table I), weakly in surge at low speed (Table I has D_u = 0: the slope is
+2 D_u|u| |u_r| / M_u, 0.05 1/s at 1.6 m/s). With the true current and the true velocity
+the prediction error stays zero (tests: a closed form against the plant). The commanded
+wrench is the one applied (saturated, filtered), as sent.
+
+Counteraction. Stage 1 (the paper's conclusion: "the heading ... is adjusted as to
+counteract the ocean currents"): the paper's desired over-ground velocity v_d, eq. (5),
+is flown through the water as v_dr = v_d - c_b: the heading follows v_dr and the surge
+speed through the water U = |v_dr|, so that the over-ground velocity is v_d (crab angle).
+z3 = V_d v_dr/U - [V_d, 0] keeps eq. (16) exact (V1_dot = -K3 V_d z3y^2 - K4 z4^2) for a
+constant current known exactly. Stage 2 ("direct actuation on each axis"): eq. (29) with
+its damping and Coriolis cancellation on nu_r and the current's rotation in the body,
+M S(w) c_b; z8 = nu - v_d2 over ground, so eq. (33) holds as printed with the adaptation
+(31) on the regressor phi_v(nu_r).
+
+Authority limit. Aligned (alpha_1 = 0) on the final approach, a cross-track current c
+needs the sway force D_v c + D_v|v| c |c| to hold the path; the sway thruster gives at
+most actuation.tau_v_max, so |c| <= v_lim, the positive root of D_vv v^2 + D_v v = tau_v_max
+(0.2066 m/s for Table I). Beyond it the final approach is infeasible: the supervisor
+declines (stage 'declined', reason current_exceeds_authority) when the estimated
+cross-track current exceeds decline_ratio v_lim, holds a point at least switch_range +
+hold_margin from the dock with its bow into the current (the stage-2 law on a virtual
+station there, surge against the current), and resumes the stage it left once the
+estimate falls below resume_ratio v_lim (hysteresis). Within switch_range +
+hold_margin of the dock there is no new decline (committed: stage 1 could not stop
+outside the switch circle; homing passes beside the station and decides once out).
+
+Velocities. With estimator.filter_velocity the laws use the observer's over-ground
+velocity nu_hat (the model driven by the applied wrench, corrected at k_v) instead of
+the raw DVL: with Section 4's 0.1 m/s noise the stage-2 sway command M_v K7 z8 is
++-450 N of noise against a 100 N thruster, and a saturated noisy command averages far
+below the force that holds the vehicle against a current.
+"""
+
+import math
+
+from .jit import jitable
+from .stage1 import Stage1Terms
+from .stage2 import alpha_1, distances, Stage2Terms
+
+REASON = 'current_exceeds_authority'
+SUBSTEP = 0.02  # [s] longest RK4 substep of the discrete estimator
+
+
+@jitable
+def current_at(c, t: float):
+    """Return the plant's world current (x, y) [m/s] at time t [s] (params.Current)."""
+    x = c.x + c.speed * math.cos(math.radians(c.direction_deg))
+    y = c.y + c.speed * math.sin(math.radians(c.direction_deg))
+    if c.rotation_rate == 0.0 and c.strength_amplitude == 0.0:
+        return x, y
+    a = math.radians(c.rotation_rate) / 60.0 * t
+    k = 1.0 + c.strength_amplitude * math.sin(2.0 * math.pi * t / c.strength_period)
+    ca, sa = math.cos(a), math.sin(a)
+    return k * (ca * x - sa * y), k * (sa * x + ca * y)
+
+
+@jitable
+def station_angle(station) -> float:
+    """Return the angle [rad] of the station x axis (I_t_l - I_t_r) from world x."""
+    return math.atan2(station.t_l[1] - station.t_r[1], station.t_l[0] - station.t_r[0])
+
+
+@jitable
+def world_to_station(station, vec):
+    """Return the station-frame components of a world vector (a current) [m/s]."""
+    a = station_angle(station)
+    c, s = math.cos(a), math.sin(a)
+    return c * vec[0] + s * vec[1], -s * vec[0] + c * vec[1]
+
+
+@jitable
+def authority_limit(veh, act) -> float:
+    """Return v_lim [m/s]: D_v v + D_v|v| v^2 = tau_v_max (the sway authority)."""
+    if veh.D_vv == 0.0:
+        return act.tau_v_max / veh.D_v if veh.D_v > 0.0 else math.inf
+    return (-veh.D_v + math.sqrt(veh.D_v ** 2 + 4.0 * veh.D_vv * act.tau_v_max)) / (
+        2.0 * veh.D_vv)
+
+
+@jitable
+def bearing(t_l, t_r) -> float:
+    """Return b [rad], the bearing of the baseline t_l - t_r in the body frame."""
+    return math.atan2(t_l[1] - t_r[1], t_l[0] - t_r[0])
+
+
+@jitable
+def to_body(c_s, b: float):
+    """Return c_b = R(b) c_s, station-frame components seen in the body [m/s]."""
+    c, s = math.cos(b), math.sin(b)
+    return c * c_s[0] - s * c_s[1], s * c_s[0] + c * c_s[1]
+
+
+@jitable
+def initial(u: float, v: float):
+    """Return the estimator state at its start: the measured velocity, no current."""
+    return u, v, 0.0, 0.0
+
+
+@jitable
+def rates(o, u: float, v: float, w: float, tau, b: float, veh, e):
+    """
+    Return d/dt (u_hat, v_hat, c_sx, c_sy) of the observer (module docstring).
+
+    o: estimator state; u, v [m/s], w [rad/s]: measured over-ground body velocity;
+    tau: applied wrench [N, N, N m]; b: baseline bearing [rad]; e: the estimator section.
+    """
+    cbx, cby = to_body((o[2], o[3]), b)
+    ur, vr = o[0] - cbx, o[1] - cby
+    ur_dot = (w * veh.M_v * vr - (veh.D_u + veh.D_uu * abs(ur)) * ur + tau[0]) / veh.M_u
+    vr_dot = (-w * veh.M_u * ur - (veh.D_v + veh.D_vv * abs(vr)) * vr + tau[1]) / veh.M_v
+    ex, ey = u - o[0], v - o[1]
+    k = e.velocity_gain
+    cb, sb = math.cos(b), math.sin(b)
+    # c_hat_s_dot = k_c R(b)^T e
+    return (ur_dot + w * cby + k * ex, vr_dot - w * cbx + k * ey,
+            e.current_gain * (cb * ex + sb * ey), e.current_gain * (-sb * ex + cb * ey))
+
+
+@jitable
+def _unwrap(a: float, ref: float) -> float:
+    """Return a + 2 pi k closest to ref."""
+    return a - 2.0 * math.pi * math.floor((a - ref + math.pi) / (2.0 * math.pi))
+
+
+@jitable
+def step(o, m0, m1, tau, h: float, veh, e):
+    """
+    Return the estimator state after h [s], inputs linear from m0 to m1, tau held.
+
+    m0, m1 = (u, v, w, b) at the start and the end of the period (measured over-ground
+    velocity and baseline bearing); RK4 on substeps of at most SUBSTEP.
+    """
+    n = max(1, int(math.ceil(h / SUBSTEP - 1e-9)))
+    dt = h / n
+    b1 = _unwrap(m1[3], m0[3])
+    x0, x1, x2, x3 = o[0], o[1], o[2], o[3]
+    for i in range(n):
+        r0, rh, r1 = i / n, (i + 0.5) / n, (i + 1.0) / n
+        ua, va, wa, ba = (m0[0] + r0 * (m1[0] - m0[0]), m0[1] + r0 * (m1[1] - m0[1]),
+                          m0[2] + r0 * (m1[2] - m0[2]), m0[3] + r0 * (b1 - m0[3]))
+        um, vm, wm, bm = (m0[0] + rh * (m1[0] - m0[0]), m0[1] + rh * (m1[1] - m0[1]),
+                          m0[2] + rh * (m1[2] - m0[2]), m0[3] + rh * (b1 - m0[3]))
+        ub, vb, wb, bb = (m0[0] + r1 * (m1[0] - m0[0]), m0[1] + r1 * (m1[1] - m0[1]),
+                          m0[2] + r1 * (m1[2] - m0[2]), m0[3] + r1 * (b1 - m0[3]))
+        k1 = rates((x0, x1, x2, x3), ua, va, wa, tau, ba, veh, e)
+        k2 = rates((x0 + 0.5 * dt * k1[0], x1 + 0.5 * dt * k1[1], x2 + 0.5 * dt * k1[2],
+                    x3 + 0.5 * dt * k1[3]), um, vm, wm, tau, bm, veh, e)
+        k3 = rates((x0 + 0.5 * dt * k2[0], x1 + 0.5 * dt * k2[1], x2 + 0.5 * dt * k2[2],
+                    x3 + 0.5 * dt * k2[3]), um, vm, wm, tau, bm, veh, e)
+        k4 = rates((x0 + dt * k3[0], x1 + dt * k3[1], x2 + dt * k3[2], x3 + dt * k3[3]),
+                   ub, vb, wb, tau, bb, veh, e)
+        x0 += dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        x1 += dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        x2 += dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        x3 += dt / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+    return x0, x1, x2, x3
+
+
+@jitable
+def stage1_law_c(t_l, t_r, u: float, v: float, w: float, cb, g, veh) -> Stage1Terms:
+    """
+    Return the stage-1 terms with the current c_b (body, [m/s]) counteracted.
+
+    u, v: over-ground body velocity [m/s]. The paper's eqs. (4)-(15) on the desired
+    velocity through the water v_dr = v_d - c_b (module docstring); v_d, v_d_dot and z1
+    are the paper's. omega_d_dot is the exact derivative for a constant current (with
+    u_r_dot = U_dot - K2 z2 from the surge law and the sway model), checked by finite
+    differences in the tests.
+    """
+    dx, dy = t_l[0] - t_r[0], t_l[1] - t_r[1]
+    L_t = math.hypot(dx, dy)
+    K1, V_d = g.K1, g.V_d
+    z1 = t_l[0] ** 2 + t_l[1] ** 2 - t_r[0] ** 2 - t_r[1] ** 2
+    q = 1.0 + K1 * K1 * z1 * z1
+    k = V_d / (L_t * math.sqrt(q))
+    vdx = k * (K1 * z1 * dx + dy)
+    vdy = k * (K1 * z1 * dy - dx)
+    dTv = dx * u + dy * v
+    a = w + 2.0 * K1 * dTv / q
+    vd_dot = (a * vdy, -a * vdx)
+    Om = -2.0 * K1 * dTv / q  # world turn rate of v_d, eq. (6)
+    cbx, cby = cb[0], cb[1]
+    ur, vr = u - cbx, v - cby
+    rx, ry = vdx - cbx, vdy - cby  # v_dr, through the water
+    U = max(math.hypot(rx, ry), 1e-3 * V_d)
+    rho = (rx * vdx + ry * vdy) / (U * U)
+    cross = -rx * vdy + ry * vdx  # v_dr^T S(1) v_d
+    U_dot = Om * cross / U
+    rho_dot = Om * cross * (1.0 - 2.0 * rho) / (U * U)
+    Om_r = Om * rho  # world turn rate of v_dr
+    z2 = ur - U
+    z3 = (V_d * rx / U - V_d, V_d * ry / U)
+    omega_d = Om_r + g.K3 * z3[1]
+    z4 = w - omega_d
+    du = veh.D_u + veh.D_uu * abs(ur)
+    dv = veh.D_v + veh.D_vv * abs(vr)
+    dw = veh.D_w + veh.D_ww * abs(w)
+    tau_u = du * ur - veh.M_v * vr * w - veh.M_u * g.K2 * z2 + veh.M_u * U_dot
+    ur_dot = U_dot - g.K2 * z2
+    vr_dot = -dv * vr / veh.M_v - veh.M_u / veh.M_v * ur * w
+    u_dot, v_dot = ur_dot + w * cby, vr_dot - w * cbx  # over ground
+    dSv = w * (dy * u - dx * v)
+    Om_dot = (-(2.0 * K1 * dSv + 2.0 * K1 * (dx * u_dot + dy * v_dot)) / q
+              - 8.0 * K1 ** 3 * z1 * dTv * dTv / (q * q))
+    omega_d_dot = Om_dot * rho + Om * rho_dot + g.K3 * (V_d * rx / U) * (Om_r - w)
+    tau_w = dw * w + veh.J * (omega_d_dot + V_d * z3[1] - g.K4 * z4)
+    return Stage1Terms(z1, z2, z3, z4, (vdx, vdy), vd_dot, omega_d, omega_d_dot, tau_u, tau_w)
+
+
+@jitable
+def stage2_law_c(t_l, t_r, u: float, v: float, w: float, cb, psi_hat_v, psi_hat_w, l_d,
+                 g, veh) -> Stage2Terms:
+    """
+    Return the stage-2 terms, eqs. (29)-(32), with the current c_b (body) compensated.
+
+    u, v: over-ground body velocity [m/s]; damping cancellation and the regressor of
+    (31) on nu_r = nu - c_b, plus -M S(w) c_b (the current's turn in the body frame).
+    """
+    l_x, l_y = distances(t_l, t_r)
+    a1 = alpha_1(t_l, t_r)
+    c, s = math.cos(a1), math.sin(a1)
+    l_xd, l_xd_dot, l_xd_ddot = l_d
+    z6 = (l_x - l_xd, l_y)
+    z7 = a1
+    ax, ay = l_xd_dot - g.K5 * z6[0], -g.K5 * z6[1]
+    v_d2 = (-(c * ax - s * ay), -(s * ax + c * ay))
+    omega_d2 = g.K6 * z7
+    z6_dot = (-(c * u + s * v) - l_xd_dot, -(-s * u + c * v))
+    bx, by = l_xd_ddot - g.K5 * z6_dot[0], -g.K5 * z6_dot[1]
+    v_d2_dot = (w * v_d2[1] - (c * bx - s * by), -w * v_d2[0] - (s * bx + c * by))
+    omega_d2_dot = -g.K6 * w
+    z8 = (u - v_d2[0], v - v_d2[1])
+    z9 = w - omega_d2
+    ur, vr = u - cb[0], v - cb[1]
+    rz6 = (c * z6[0] - s * z6[1], s * z6[0] + c * z6[1])
+    tau_u = (-w * veh.M_v * vr + psi_hat_v[0] * ur + psi_hat_v[1] * abs(ur) * ur
+             - veh.M_u * w * cb[1] + veh.M_u * (v_d2_dot[0] + rz6[0] - g.K7 * z8[0]))
+    tau_v = (w * veh.M_u * ur + psi_hat_v[2] * vr + psi_hat_v[3] * abs(vr) * vr
+             + veh.M_v * w * cb[0] + veh.M_v * (v_d2_dot[1] + rz6[1] - g.K7 * z8[1]))
+    tau_w = (psi_hat_w[0] * w + psi_hat_w[1] * abs(w) * w
+             + veh.J * (omega_d2_dot + z7 - g.K8 * z9))
+    ex, ey = g.adaptation_gain * z8[0] / veh.M_u, g.adaptation_gain * z8[1] / veh.M_v
+    ez = g.adaptation_gain * z9 / veh.J
+    psi_v_dot = (-ur * ex, -abs(ur) * ur * ex, -vr * ey, -abs(vr) * vr * ey)
+    psi_w_dot = (-w * ez, -abs(w) * w * ez)
+    return Stage2Terms(l_x, l_y, a1, z6, z7, z8, z9, v_d2, omega_d2, v_d2_dot, omega_d2_dot,
+                       tau_u, tau_v, tau_w, psi_v_dot, psi_w_dot)
+
+
+@jitable
+def decide(declined: bool, cross: float, t_run: float, committed: bool, e,
+           v_lim: float) -> bool:
+    """
+    Return whether the approach is declined after seeing the cross-track estimate.
+
+    cross [m/s]: station-frame x component of the estimate; t_run [s]: how long the
+    estimator has run (no decision before estimator.settle_time). Declines at
+    |cross| >= decline_ratio v_lim, resumes at |cross| <= resume_ratio v_lim.
+    committed: the vehicle is within switch_range + hold_margin (homing or stage 1):
+    no new decline there (it could not stop outside the switch circle; homing passes
+    beside the station and decides once out again).
+    """
+    if not e.decline or t_run < e.settle_time:
+        return declined
+    if not declined:
+        if committed:
+            return False
+        return abs(cross) >= e.decline_ratio * v_lim
+    return abs(cross) > e.resume_ratio * v_lim
+
+
+@jitable
+def hold_point(t_l, t_r, r_min: float):
+    """
+    Return the hold point (x, y) [m] in the station frame.
+
+    It is the vehicle's own position, moved radially out to at least r_min from the dock.
+    """
+    ts = (0.5 * (t_l[0] + t_r[0]), 0.5 * (t_l[1] + t_r[1]))
+    b = bearing(t_l, t_r)
+    c, s = math.cos(b), math.sin(b)
+    px, py = -(c * ts[0] + s * ts[1]), -(-s * ts[0] + c * ts[1])  # -R(b)^T t_s
+    r = math.hypot(px, py)
+    if r < r_min:
+        if r < 1e-9:
+            return 0.0, r_min
+        px, py = px * r_min / r, py * r_min / r
+    return px, py
+
+
+@jitable
+def hold_fixes(t_l, t_r, p_s, cb):
+    """
+    Return the fixes (t_l', t_r') [m] of a virtual station at the hold point p_s.
+
+    Its docking direction is into the current -c_b/|c_b| (the real one if |c_b| is
+    below 1 mm/s), so the stage-2 law on it holds p_s with the bow into the current.
+    """
+    dx, dy = t_l[0] - t_r[0], t_l[1] - t_r[1]
+    L = math.hypot(dx, dy)
+    b = math.atan2(dy, dx)
+    ox, oy = to_body(p_s, b)
+    px, py = 0.5 * (t_l[0] + t_r[0]) + ox, 0.5 * (t_l[1] + t_r[1]) + oy
+    n = math.hypot(cb[0], cb[1])
+    if n < 1e-3:
+        ex, ey = dx / L, dy / L
+    else:
+        ex, ey = cb[1] / n, -cb[0] / n  # e' = S(1) d, d = -c_b/|c_b|
+    h = 0.5 * L
+    return (px + h * ex, py + h * ey), (px - h * ex, py - h * ey)

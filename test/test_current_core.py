@@ -1,0 +1,283 @@
+"""
+core.current: the current estimator, the authority limit, the compensated laws, decline.
+
+Each check was broken on purpose once and seen to fail: the sign of the current's turn
+in the body (w c_by in the observer), the adaptation sign (k_c R^T e -> -k_c R^T e: the
+estimate runs away), Om * rho_dot dropped from omega_d_dot (the finite-difference check
+fails by ~1e-4), -M S(w) c_b dropped from stage 2 (V5_dot off), the hysteresis inverted.
+"""
+
+import math
+
+from auv_docking.core import current as cur
+from auv_docking.core.params import Current, Estimator, ParameterError, Scenario
+from auv_docking.core.stage1 import lyapunov_v1, stage1_law, v1_dot_paper
+from auv_docking.core.stage2 import lyapunov_v5, stage2_law, v5_dot_paper
+from auv_docking.core.usbl import transponders_body
+from auv_docking.core.vehicle import dynamics, psi_v_true, psi_w_true
+import numpy as np
+import pytest
+
+S = Scenario().with_values({'stage1.V_d': 1.6438})
+VEH, E = S.vehicle, S.estimator
+# A station turned by 30 deg, so that station and world frames differ.
+ROT = Scenario().with_values({'station.t_l': [math.cos(0.5236), math.sin(0.5236)],
+                              'station.t_r': [-math.cos(0.5236), -math.sin(0.5236)]})
+
+
+def ground_velocity(x, c_w):
+    """Return the over-ground body velocity (u, v) of plant state x in current c_w."""
+    c, s = math.cos(x[2]), math.sin(x[2])
+    return x[3] + c * c_w[0] + s * c_w[1], x[4] - s * c_w[0] + c * c_w[1]
+
+
+def fixes(x, st):
+    """Return the body-frame fixes of plant state x."""
+    return transponders_body((x[0], x[1]), x[2], st.station)
+
+
+@pytest.mark.parametrize('scn', [S, ROT], ids=['world', 'rotated'])
+def test_observer_model_matches_plant(scn):
+    """
+    With the true current and velocity the prediction is the plant (closed form).
+
+    The observer's d/dt of the over-ground velocity equals central differences of the
+    plant's over-ground velocity, and the current estimate does not move.
+    """
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        x = [rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-3, 3),
+             rng.uniform(-1, 2), rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3)]
+        c_w = tuple(rng.uniform(-0.5, 0.5, 2))
+        tau = tuple(rng.uniform(-300, 300, 3))
+        xd = dynamics(x, tau, scn.vehicle, c_w)
+        h = 1e-5
+        gp = ground_velocity([a + h * b for a, b in zip(x, xd)], c_w)
+        gm = ground_velocity([a - h * b for a, b in zip(x, xd)], c_w)
+        fd = ((gp[0] - gm[0]) / (2 * h), (gp[1] - gm[1]) / (2 * h))
+        u, v = ground_velocity(x, c_w)
+        t_l, t_r = fixes(x, scn)
+        c_s = cur.world_to_station(scn.station, c_w)
+        r = cur.rates((u, v, *c_s), u, v, x[5], tau, cur.bearing(t_l, t_r), scn.vehicle, E)
+        assert r[0] == pytest.approx(fd[0], abs=1e-7)
+        assert r[1] == pytest.approx(fd[1], abs=1e-7)
+        assert r[2] == 0.0 and r[3] == 0.0
+
+
+def open_loop(c_of_t, t_end, scn=S, rate=10.0):
+    """
+    Run the plant under a turning, varying wrench with the discrete estimator at rate.
+
+    Returns (t, estimate c_s, truth c_s) arrays, noise-free.
+    """
+    dt = 1.0 / rate
+    n_sub = 10
+    x = (0.0, 0.0, 0.3, 1.0, 0.0, 0.0)
+    t_l, t_r = fixes(x, scn)
+    u, v = ground_velocity(x, c_of_t(0.0))
+    m_prev = (u, v, x[5], cur.bearing(t_l, t_r))
+    o = cur.initial(u, v)
+    out = []
+    for k in range(int(t_end * rate)):
+        t = k * dt
+        tau = (300.0 + 150.0 * math.sin(0.05 * t), 40.0 * math.sin(0.11 * t),
+               300.0 * math.sin(0.07 * t))
+        h = dt / n_sub
+        for i in range(n_sub):
+            ti = t + i * h
+            k1 = dynamics(x, tau, scn.vehicle, c_of_t(ti))
+            k2 = dynamics([a + 0.5 * h * b for a, b in zip(x, k1)], tau, scn.vehicle,
+                          c_of_t(ti + 0.5 * h))
+            k3 = dynamics([a + 0.5 * h * b for a, b in zip(x, k2)], tau, scn.vehicle,
+                          c_of_t(ti + 0.5 * h))
+            k4 = dynamics([a + h * b for a, b in zip(x, k3)], tau, scn.vehicle,
+                          c_of_t(ti + h))
+            x = tuple(a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+                      for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4))
+        c_w = c_of_t(t + dt)
+        t_l, t_r = fixes(x, scn)
+        u, v = ground_velocity(x, c_w)
+        m = (u, v, x[5], cur.bearing(t_l, t_r))
+        o = cur.step(o, m_prev, m, tau, dt, scn.vehicle, E)
+        m_prev = m
+        out.append((t + dt, o[2], o[3], *cur.world_to_station(scn.station, c_w)))
+    return np.array(out)
+
+
+@pytest.mark.parametrize('scn', [S, ROT], ids=['world', 'rotated'])
+def test_converges_on_constant_current(scn):
+    """Noise-free, a constant 0.3 m/s current is estimated to within 0.01 m/s by 150 s."""
+    r = open_loop(lambda t: (0.2, -0.22), 300.0, scn)
+    late = r[r[:, 0] >= 150.0]
+    err = np.hypot(late[:, 1] - late[:, 3], late[:, 2] - late[:, 4])
+    assert err.max() < 0.01
+    assert err[-1] < 1e-4  # and keeps converging
+
+
+def test_follows_rotating_current():
+    """A 0.1 m/s current turning 6 deg/min with a 20 % strength swing is followed."""
+    c = Current(speed=0.1, direction_deg=30.0, rotation_rate=6.0, strength_amplitude=0.2,
+                strength_period=600.0)
+    r = open_loop(lambda t: cur.current_at(c, t), 600.0)
+    late = r[r[:, 0] >= 150.0]
+    err = np.hypot(late[:, 1] - late[:, 3], late[:, 2] - late[:, 4])
+    assert err.max() < 0.01
+    # the truth really moved: its direction turned by 45 deg over the checked span
+    a = np.degrees(np.arctan2(late[:, 4], late[:, 3]))
+    assert a[-1] - a[0] == pytest.approx(6.0 * (late[-1, 0] - late[0, 0]) / 60.0, abs=0.5)
+
+
+def test_current_at():
+    """Speed/direction equals x/y; a rotation turns it at rotation_rate."""
+    a = Current(speed=0.2, direction_deg=90.0)
+    assert cur.current_at(a, 100.0) == pytest.approx((0.0, 0.2), abs=1e-15)
+    b = Current(x=0.2, rotation_rate=6.0)
+    assert cur.current_at(b, 600.0) == pytest.approx((0.2 * math.cos(1.0472),
+                                                      0.2 * math.sin(1.0472)), abs=1e-4)
+    z = Scenario().current
+    assert cur.current_at(z, 5.0) == (0.0, 0.0)
+    with pytest.raises(ParameterError, match='not both'):
+        Scenario().with_values({'current.x': 0.1, 'current.speed': 0.1})
+    with pytest.raises(ParameterError, match='hysteresis'):
+        Scenario().with_values({'estimator.resume_ratio': 0.96})
+    # not wired into the plant and the controller on this branch: refused, not ignored
+    with pytest.raises(ParameterError, match='not wired'):
+        Scenario().with_values({'current.speed': 0.1})
+    with pytest.raises(ParameterError, match='not wired'):
+        Scenario().with_values({'estimator.enabled': True})
+
+
+def test_authority_limit():
+    """Table I: 0.2066 m/s, where the sway drag equals tau_v_max; it follows the vehicle."""
+    v = cur.authority_limit(VEH, S.actuation)
+    assert v == pytest.approx(0.2066, abs=1e-4)
+    assert VEH.D_v * v + VEH.D_vv * v * v == pytest.approx(S.actuation.tau_v_max, rel=1e-12)
+    s2 = S.with_values({'actuation.tau_v_max': 200.0, 'vehicle.D_vv': 0.0})
+    assert cur.authority_limit(s2.vehicle, s2.actuation) == pytest.approx(200.0 / 346.0)
+
+
+def plant_terms(x, c_w, scn, law):
+    """Return the law's terms at plant state x in current c_w, with the exact estimate."""
+    t_l, t_r = fixes(x, scn)
+    u, v = ground_velocity(x, c_w)
+    cb = cur.to_body(cur.world_to_station(scn.station, c_w), cur.bearing(t_l, t_r))
+    return law(t_l, t_r, u, v, x[5], cb)
+
+
+def test_stage1_compensated_identities():
+    """
+    Stage 1 with the exact current: the paper's identities hold.
+
+    omega_d_dot is d/dt omega_d, z2_dot = -K2 z2, and eq. (16) V1_dot = -K3 V_d z3y^2 -
+    K4 z4^2 holds (central differences along the plant).
+    """
+    g = S.stage1
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        x = [rng.uniform(-60, 60), rng.uniform(30, 90), rng.uniform(-3, 3),
+             rng.uniform(0.8, 1.8), rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.1)]
+        c_w = tuple(rng.uniform(-0.4, 0.4, 2))
+
+        def law(t_l, t_r, u, v, w, cb):
+            return cur.stage1_law_c(t_l, t_r, u, v, w, cb, g, VEH)
+        tm = plant_terms(x, c_w, S, law)
+        xd = dynamics(x, (tm.tau_u, 0.0, tm.tau_w), VEH, c_w)
+        h = 1e-5
+        tp = plant_terms([a + h * b for a, b in zip(x, xd)], c_w, S, law)
+        tn = plant_terms([a - h * b for a, b in zip(x, xd)], c_w, S, law)
+        assert (tp.omega_d - tn.omega_d) / (2 * h) == pytest.approx(tm.omega_d_dot,
+                                                                    abs=1e-7)
+        assert (tp.z2 - tn.z2) / (2 * h) == pytest.approx(-g.K2 * tm.z2, abs=1e-7)
+        v1d = (lyapunov_v1(tp) - lyapunov_v1(tn)) / (2 * h)
+        assert v1d == pytest.approx(v1_dot_paper(tm, g), abs=1e-7)
+
+
+def test_compensated_laws_reduce_to_the_paper_without_current():
+    """With c_b = 0 both laws give the paper's commands (to rounding)."""
+    rng = np.random.default_rng(2)
+    pv, pw = psi_v_true(VEH), psi_w_true(VEH)
+    for _ in range(20):
+        x = [rng.uniform(-60, 60), rng.uniform(-60, 60), rng.uniform(-3, 3),
+             rng.uniform(0.0, 1.8), rng.uniform(-0.2, 0.2), rng.uniform(-0.1, 0.1)]
+        t_l, t_r = fixes(x, S)
+        a = stage1_law(t_l, t_r, x[3], x[4], x[5], S.stage1, VEH)
+        b = cur.stage1_law_c(t_l, t_r, x[3], x[4], x[5], (0.0, 0.0), S.stage1, VEH)
+        assert b.tau_u == pytest.approx(a.tau_u, rel=1e-9, abs=1e-9)
+        assert b.tau_w == pytest.approx(a.tau_w, rel=1e-9, abs=1e-9)
+        ld = (20.0, -0.1, 0.001)
+        a = stage2_law(t_l, t_r, x[3], x[4], x[5], pv, pw, ld, S.stage2, VEH)
+        b = cur.stage2_law_c(t_l, t_r, x[3], x[4], x[5], (0.0, 0.0), pv, pw, ld,
+                             S.stage2, VEH)
+        assert (b.tau_u, b.tau_v, b.tau_w) == pytest.approx((a.tau_u, a.tau_v, a.tau_w),
+                                                            rel=1e-12, abs=1e-9)
+
+
+def test_stage2_compensated_v5_identity():
+    """
+    Stage 2 with the exact current: eq. (33) holds for the adaptive law on nu_r.
+
+    Central differences of V5 along plant + estimates equal v5_dot_paper.
+    """
+    g = S.stage2.__class__(adaptation_gain=5.0)
+    pv, pw = psi_v_true(VEH), psi_w_true(VEH)
+    rng = np.random.default_rng(11)
+    ld = (15.0, 0.0, 0.0)
+    for _ in range(10):
+        x = [rng.uniform(-5, 5), rng.uniform(10, 25), math.radians(-90) + rng.uniform(-.3, .3),
+             rng.uniform(-0.3, 0.3), rng.uniform(-0.2, 0.2), rng.uniform(-0.05, 0.05)]
+        hv = tuple(p * 1.2 for p in pv)
+        hw = tuple(p * 0.9 for p in pw)
+        c_w = tuple(rng.uniform(-0.3, 0.3, 2))
+
+        def law(t_l, t_r, u, v, w, cb, hv=hv, hw=hw):
+            return cur.stage2_law_c(t_l, t_r, u, v, w, cb, hv, hw, ld, g, VEH)
+        tm = plant_terms(x, c_w, S, law)
+        xd = dynamics(x, (tm.tau_u, tm.tau_v, tm.tau_w), VEH, c_w)
+        h = 1e-4  # V5 ~ 1e6 (the yaw damping error): rounding limits a smaller step
+
+        def v5(sign):
+            xs = [a + sign * h * b for a, b in zip(x, xd)]
+            hv2 = tuple(a + sign * h * b for a, b in zip(hv, tm.psi_hat_v_dot))
+            hw2 = tuple(a + sign * h * b for a, b in zip(hw, tm.psi_hat_w_dot))
+            t2 = plant_terms(xs, c_w, S, lambda *a: cur.stage2_law_c(*a, hv2, hw2, ld, g,
+                                                                     VEH))
+            return lyapunov_v5(t2, pv, pw, hv2, hw2, g.adaptation_gain)
+        fd = (-v5(2) + 8.0 * v5(1) - 8.0 * v5(-1) + v5(-2)) / (12.0 * h)  # 4th order
+        assert fd == pytest.approx(v5_dot_paper(tm, g), rel=2e-5)  # as test_core_stage2
+
+
+def test_decide_hysteresis():
+    """Declines at decline_ratio v_lim, holds until resume_ratio v_lim, none while settling."""
+    e = Estimator(enabled=True)
+    v = 0.2
+    assert not cur.decide(False, 0.5, 10.0, False, e, v)  # settling
+    assert not cur.decide(False, 0.189, 31.0, False, e, v)
+    assert cur.decide(False, -0.19, 31.0, False, e, v)
+    assert not cur.decide(False, 0.5, 31.0, True, e, v)  # committed: no new decline
+    assert cur.decide(True, 0.171, 40.0, True, e, v)  # hysteresis band: still declined
+    assert not cur.decide(True, 0.17, 40.0, False, e, v)
+    assert not cur.decide(False, 0.5, 40.0, False, Estimator(enabled=True, decline=False), v)
+
+
+def test_hold_point_and_fixes():
+    """The hold point is the vehicle's position pushed out; the virtual station faces the flow."""
+    x = (3.0, 20.0, 0.7, 0.0, 0.0, 0.0)
+    t_l, t_r = fixes(x, ROT)
+    p = cur.hold_point(t_l, t_r, 35.0)
+    ps = cur.world_to_station(ROT.station, (3.0, 20.0))
+    k = 35.0 / math.hypot(*ps)
+    assert p == pytest.approx((ps[0] * k, ps[1] * k), abs=1e-9)
+    far = cur.hold_point(t_l, t_r, 5.0)
+    assert far == pytest.approx(ps, abs=1e-9)
+    cb = (0.3, -0.1)
+    vl, vr = cur.hold_fixes(t_l, t_r, p, cb)
+    # docking direction of the virtual station -S(1)(t_l' - t_r') is -c_b/|c_b|
+    d = (vl[1] - vr[1], -(vl[0] - vr[0]))
+    n = math.hypot(*cb)
+    assert (d[0] / 2.0, d[1] / 2.0) == pytest.approx((-cb[0] / n, -cb[1] / n), abs=1e-9)
+    # its midpoint is the hold point seen from the body
+    mid = (0.5 * (vl[0] + vr[0]), 0.5 * (vl[1] + vr[1]))
+    b = cur.bearing(t_l, t_r)
+    ts = (0.5 * (t_l[0] + t_r[0]), 0.5 * (t_l[1] + t_r[1]))
+    off = cur.to_body(p, b)
+    assert mid == pytest.approx((ts[0] + off[0], ts[1] + off[1]), abs=1e-9)
