@@ -11,12 +11,14 @@ the fixes and twist of the step's own stamp) or by the time the bag received the
 message (order 'receive', what a real-time node saw on a vehicle).
 """
 
+from array import array
 from dataclasses import dataclass, replace
 import math
 import time
 
 import numpy as np
 
+from . import cdr
 from .cdr import DOUBLES, stamped_values
 from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
@@ -70,6 +72,20 @@ def _topic_roles(reader) -> dict:
     return roles
 
 
+def _decoder(conn, role, fast=True):
+    """Return decode(raw) -> (stamp [ns], values) for one input connection."""
+    unpack = cdr.fast_unpacker(cdr.LAYOUTS[INPUTS[role][1]]) if fast else None
+
+    def decode(raw):
+        if unpack is not None:
+            try:
+                return unpack(raw)
+            except ValueError:
+                pass
+        return _decode(raw, conn, role, False)
+    return decode
+
+
 def _decode(raw, conn, role, fast=True):
     """Return (stamp [ns], values) of one input message (fast path, else the typestore)."""
     try:
@@ -95,32 +111,38 @@ def load_inputs(path, order: str = 'stamp', fast: bool = True) -> Inputs:
     if order not in ('stamp', 'receive'):
         raise ValueError(f'order {order!r}: expected stamp or receive')
     reader = open_reader(path)
-    rows = {role: ([], [], []) for role in INPUTS}
+    rows = {role: (array('q'), array('q'), array('d')) for role in INPUTS}
     states, n = [], 0
+    by_stamp = order == 'stamp'
     with reading(path, reader):
         roles = _topic_roles(reader)
         conns = [c for c in reader.connections
                  if c.id in roles or matches(c.topic, STATE_TOPIC)]
+        # per connection: the arrays it fills and its decoder (CDR fast path or typestore)
+        sinks = {c.id: (*rows[roles[c.id]], _decoder(c, roles[c.id], fast))
+                 for c in conns if c.id in roles}
         for conn, t_log, raw in reader.messages(connections=conns):
-            role = roles.get(conn.id)
-            if role is None:
+            sink = sinks.get(conn.id)
+            if sink is None:
                 m = typestore().deserialize_cdr(raw, conn.msgtype)
                 states.append({kv.key: kv.value for kv in m.values})
                 continue
-            stamp, vals = _decode(raw, conn, role, fast)
-            keys, stamps, values = rows[role]
-            keys.append(stamp if order == 'stamp' else t_log)
+            keys, stamps, values, decode = sink
+            stamp, vals = decode(raw)
+            keys.append(stamp if by_stamp else t_log)
             stamps.append(stamp)
-            values.append(vals)
+            values.extend(vals)
             n += 1
     series = {}
     for role, (keys, stamps, values) in rows.items():
         if not keys:
             raise BagError(f'{path}: no messages on {INPUTS[role][0]}')
-        k = np.asarray(keys, dtype=np.int64)
+        k = np.frombuffer(keys, dtype=np.int64)
         idx = np.argsort(k, kind='stable')
-        series[role] = Series(k[idx], np.asarray(stamps, dtype=np.int64)[idx],
-                              np.asarray(values, dtype=float)[idx])
+        width = 6 if role in ('twist', 'cmd') else 3
+        series[role] = Series(k[idx], np.frombuffer(stamps, dtype=np.int64)[idx],
+                              np.frombuffer(values, dtype=float).reshape(-1, width)[idx])
+        del keys, stamps, values
     return Inputs(series, states, n + len(states))
 
 
@@ -154,14 +176,30 @@ def _steps(cmd: Series):
     return np.flatnonzero(new)
 
 
-def _events(inp: Inputs):
-    """Return every fix and twist as (key, order, role, index), in the order the node got them."""
-    order = {'twist': 0, 'left': 1, 'right': 2}  # the plant sends the twist first
-    ev = []
-    for role in ('left', 'right', 'twist'):
-        ev.extend((k, order[role], role, i) for i, k in enumerate(inp.series[role].key.tolist()))
-    ev.sort()
-    return ev
+def _events(inp: Inputs, block: int = 1 << 16):
+    """
+    Yield every fix and twist as (key, role, stamp [s], a, b, c), in the order the node got them.
+
+    By key, then twist before left before right (the plant sends the twist first), then
+    bag order; fixes carry (x, y, _), the twist (u, v, w). Built from arrays and turned
+    into Python values one block at a time, so a big bag needs little memory.
+    """
+    names = ('twist', 'left', 'right')  # the order of a tie
+    keys = np.concatenate([inp.series[r].key for r in names])
+    code = np.concatenate([np.full(len(inp.series[r].key), j, dtype=np.int8)
+                           for j, r in enumerate(names)])
+    index = np.concatenate([np.arange(len(inp.series[r].key)) for r in names])
+    stamp = np.concatenate([inp.series[r].stamp for r in names]) * 1e-9
+    cols = np.concatenate([inp.series['twist'].values[:, [0, 1, 5]],
+                           inp.series['left'].values[:, :3], inp.series['right'].values[:, :3]])
+    perm = np.lexsort((index, code, keys))
+    del index
+    for b in range(0, len(perm), block):
+        sl = perm[b:b + block]
+        v = cols[sl]
+        yield from zip(keys[sl].tolist(), (names[j] for j in code[sl].tolist()),
+                       stamp[sl].tolist(), v[:, 0].tolist(), v[:, 1].tolist(),
+                       v[:, 2].tolist())
 
 
 def evaluate(inp: Inputs, s, t_start=None, homing=None) -> Evaluation:
@@ -171,27 +209,25 @@ def evaluate(inp: Inputs, s, t_start=None, homing=None) -> Evaluation:
     k_step = _steps(cmd)
     keys = cmd.key[k_step].tolist()
     t_ns = cmd.stamp[k_step].tolist()
-    vals = {r: inp.series[r].values.tolist() for r in ('left', 'right', 'twist')}
-    stamps = {r: inp.series[r].stamp.tolist() for r in ('left', 'right', 'twist')}
     t0, hom = start_of(inp.states, s, t_ns[0] * 1e-9 if t_ns else 0.0)
     t0 = t0 if t_start is None else t_start
     rt = ControllerRuntime(s)
     rt.cs = replace(rt.cs, sup=start(rt.cs.sup, t0, hom if homing is None else homing))
     frame = s.safety.frame_id
-    events, ptr = _events(inp), 0
+    events = _events(inp)
+    nxt = next(events, None)
     n = len(t_ns)
     tau, tau_cmd = np.full((n, 3), math.nan), np.full((n, 3), math.nan)
     stage, waiting = np.empty(n, dtype=np.int64), np.zeros(n, dtype=bool)
     last_t = None
     for k, (key_k, tk) in enumerate(zip(keys, t_ns)):
-        while ptr < len(events) and events[ptr][0] <= key_k:
-            _, _, role, i = events[ptr]
-            ptr += 1
-            v, ts = vals[role][i], stamps[role][i] * 1e-9
+        while nxt is not None and nxt[0] <= key_k:
+            _, role, ts, a, b, c = nxt
+            nxt = next(events, None)
             if role == 'twist':
-                rt.on_twist(ts, v[0], v[1], v[5], frame)
+                rt.on_twist(ts, a, b, c, frame)
             else:
-                rt.on_fix(role, ts, v[0], v[1], frame)
+                rt.on_fix(role, ts, a, b, frame)
         if rt.stage in ACTIVE:
             t = tk * 1e-9
             dt = period if last_t is None else min(max(t - last_t, 0.0), 5.0 * period)

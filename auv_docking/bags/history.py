@@ -21,6 +21,7 @@ import struct
 
 import numpy as np
 
+from .cdr import fast_unpacker
 from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
 from ..core.fixes import propagate
@@ -151,10 +152,13 @@ class _Series:
         return t[order], v[order]
 
 
+_FAST = {role: fast_unpacker(layout) for role, layout in LAYOUT.items()}
+
+
 def _decode(role, raw, msgtype):
     """Return (stamp [ns], values) of a stamped message: CDR fast path, else the typestore."""
     try:
-        t_ns, vals = LAYOUT[role].unpack(raw)
+        t_ns, vals = _FAST[role](raw)
         if role == 'odom':
             psi = yaw_of_quaternion(*vals[3:7])
             return t_ns, (vals[0], vals[1], psi, vals[7], vals[8], vals[12])

@@ -248,10 +248,14 @@ def _decompress(compression: str, data, size: int):
     raise McapDamage(f'unsupported chunk compression {compression!r}')
 
 
-def _chunk_messages(data):
-    """Yield (channel id, log time, payload) of the message records in chunk data."""
+def _chunk_messages(data, want=None):
+    """
+    Yield (channel id, log time, payload, offset) of the message records in chunk data.
+
+    want: channel ids to yield (None: all); the others are stepped over.
+    """
     p, n = 0, len(data)
-    unpack_rec, unpack_msg = _REC.unpack_from, _MSG.unpack_from
+    unpack_rec, unpack_msg, unpack_cid = _REC.unpack_from, _MSG.unpack_from, _U16.unpack_from
     while p < n:
         if n - p < 9:
             raise McapDamage(f'a record header is cut at byte {p} of the chunk')
@@ -260,6 +264,9 @@ def _chunk_messages(data):
         if q > n:
             raise McapDamage(f'a record runs past the end of the chunk at byte {p}')
         if op == OP_MESSAGE:
+            if want is not None and unpack_cid(data, p + 9)[0] not in want:
+                p = q
+                continue
             cid, _, t, _ = unpack_msg(data, p + 9)
             yield cid, t, data[p + 31:q], p
         elif op in (OP_SCHEMA, OP_CHANNEL):
@@ -279,7 +286,7 @@ class _Reader:
         return b
 
 
-def scan(f, scan_out: Scan, repair: bool = False):
+def scan(f, scan_out: Scan, repair: bool = False, want=None):
     """
     Yield (channel id, log time [ns], payload) of every message of an MCAP file, in order.
 
@@ -287,7 +294,8 @@ def scan(f, scan_out: Scan, repair: bool = False):
     memory). scan_out is filled in as the file is read: channels as they come, and at
     the end whether the file was complete, the summary's statistics and what was lost.
     Raises McapDamage for a chunk whose CRC does not match (naming it and its topics),
-    unless repair, and for a file that is not MCAP.
+    unless repair, and for a file that is not MCAP. want: channel ids of the messages to
+    yield (None: all); chunks with a CRC skip the others without slicing them.
     """
     r = _Reader(f)
     head = r.read(8)
@@ -314,7 +322,7 @@ def scan(f, scan_out: Scan, repair: bool = False):
             yield cid, t, body[22:]
         elif op == OP_CHUNK:
             n_chunk += 1
-            rows, crc, what = _chunk(body, start, n_chunk, scan_out, repair)
+            rows, crc, what = _chunk(body, start, n_chunk, scan_out, repair, want)
             index = set()
             if isinstance(rows, dict) or not crc:  # the message indexes that follow
                 while True:
@@ -339,8 +347,9 @@ def scan(f, scan_out: Scan, repair: bool = False):
                     _bad_chunk(what + ' does not match its message index', bad or rows,
                                scan_out, repair)
                     rows = [row for row in rows if (row[0], row[1], row[3]) in index]
+            if rows:
+                scan_out.last_time = rows[-1][1]
             for cid, t, payload, _ in rows:
-                scan_out.last_time = t
                 yield cid, t, payload
         elif op == OP_SCHEMA:
             _schema(body, scan_out)
@@ -409,7 +418,7 @@ def _bad_chunk(what, rows, scan_out, repair):
     return []
 
 
-def _chunk(body, start, n_chunk, scan_out, repair):
+def _chunk(body, start, n_chunk, scan_out, repair, want=None):
     """Return (rows, crc, description) of a chunk; a damaged chunk raises or is dropped."""
     t0, t1, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
     compression, p = _read_string(body, _CHUNK_HEAD.size)
@@ -424,7 +433,8 @@ def _chunk(body, start, n_chunk, scan_out, repair):
         bad = True
     if not bad:
         try:
-            rows = list(_chunk_messages(data))
+            # without a CRC every record is needed, to check them against the index
+            rows = list(_chunk_messages(data, want if crc else None))
         except McapDamage:
             if crc != 0:
                 raise

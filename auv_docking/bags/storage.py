@@ -204,31 +204,31 @@ class Bag:
         sc.schemas.update(self._channels_scan.schemas)  # the summary's, for damaged chunks
         sc.channels.update(self._channels_scan.channels)
         by_id = {c.id: c for c in self.connections}
+        counts = self.counts
         with open(self.file, 'rb') as fh:
-            it = scan(fh, sc, repair=self.repair)
-            while True:
-                try:
-                    cid, t, raw = next(it)
-                except StopIteration:
-                    break
-                except McapDamage as e:
-                    raise BagError(f'{self.path}: {e}' + ('' if self.repair else
-                                                          ' (docking_bag_repair keeps the rest)'))\
-                        from None
-                except (ValueError, UnicodeDecodeError, IndexError) as e:
-                    raise BagError(f'{self.path}: bag is corrupted: {e}') from None
-                c = by_id.get(cid)
-                if c is None:
-                    ch = sc.channels.get(cid)
-                    if ch is None:
-                        continue
-                    c = Connection(cid, ch.topic, ch.schema, _parse_qos(
-                        ch.metadata.get('offered_qos_profiles')), None)
-                    self.connections.append(c)
-                    by_id[cid] = c
-                self.counts[cid] = self.counts.get(cid, 0) + 1
-                if ids is None or cid in ids:
-                    yield c, t, raw
+            try:
+                for cid, t, raw in scan(fh, sc, repair=self.repair, want=ids):
+                    c = by_id.get(cid)
+                    if c is None:
+                        ch = sc.channels.get(cid)
+                        if ch is None:
+                            continue
+                        c = Connection(cid, ch.topic, ch.schema, _parse_qos(
+                            ch.metadata.get('offered_qos_profiles')), None)
+                        self.connections.append(c)
+                        by_id[cid] = c
+                    try:
+                        counts[cid] += 1
+                    except KeyError:
+                        counts[cid] = 1
+                    if ids is None or cid in ids:
+                        yield c, t, raw
+            except McapDamage as e:
+                raise BagError(f'{self.path}: {e}' + ('' if self.repair else
+                                                      ' (docking_bag_repair keeps the rest)'))\
+                    from None
+            except (ValueError, UnicodeDecodeError, IndexError) as e:
+                raise BagError(f'{self.path}: bag is corrupted: {e}') from None
         self.lost = {sc.channels[c].topic: n for c, n in sc.lost.items() if c in sc.channels}
         parts = []
         if sc.problem and not sc.complete:

@@ -207,7 +207,11 @@ def big(args):
             'initial.y=40.0', 'initial.yaw_deg=0.0']
     s = load_scenario('paper.yaml', sets)
     t0 = time.perf_counter()
-    n = write_closed_loop_bag(bag, s, args.messages // 4, 'mcap', 'ours')
+    if args.bag:
+        bag = Path(args.bag)
+        n = sum(_count(bag)[0].values())
+    else:
+        n = write_closed_loop_bag(bag, s, args.messages // 4, 'mcap', 'ours')
     size = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
     print(f'bag: {n} messages, {size:.0f} MB, written in {time.perf_counter() - t0:.0f} s',
           flush=True)
@@ -251,6 +255,7 @@ def main():
     p.add_argument('--after', type=float, default=3.0, help='kill-scenario: kill after S s')
     p.add_argument('--runs', type=int, default=None)
     p.add_argument('--messages', type=int, default=1_000_000)
+    p.add_argument('--bag', help='big: use this bag instead of writing one')
     p.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     args = p.parse_args()
     if args.runs is None:
