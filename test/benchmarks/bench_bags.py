@@ -20,7 +20,7 @@ processes: docking_scenario --processes --bag on paper.yaml, then docking_evalua
 --expect-identical on the bag, --runs times; the in-process run is the baseline.
 
 big: a 1M-message bag (closed loop at 1 kHz, our writer); docking_evaluate,
-docking_replay (--rate 1e9, no subscriber) and docking_plot as child processes, each
+docking_replay (--rate 1e6, no subscriber) and docking_plot as child processes, each
 with its peak RSS (ru_maxrss) and wall time. The baseline is reading every message
 raw with no decoding.
 """
@@ -227,7 +227,7 @@ def big(args):
             ('docking_plot', [sys.executable, '-m', 'auv_docking.tools.plot', str(bag),
                               '--out', str(tmp / 'figs'), *set_args]),
             ('docking_replay', [sys.executable, '-m', 'auv_docking.tools.replay', str(bag),
-                                '--rate', '1e9'])]
+                                '--rate', '1e6'])]
     for name, cmd in rows:
         wrapped = [sys.executable, '-c', textwrap.dedent("""
             import resource, subprocess, sys, time
