@@ -24,12 +24,13 @@ def kinematic_path(u, v, w, T, n=2000, psi0=0.3):
     """Return times and poses of a vehicle at constant body velocity (exact arcs)."""
     t = np.linspace(0.0, T, n)
     psi = psi0 + w * t
-    if abs(w) > 1e-12:
-        x = (u * (np.sin(psi) - np.sin(psi0)) + v * (np.cos(psi) - np.cos(psi0))) / w
-        y = (-u * (np.cos(psi) - np.cos(psi0)) + v * (np.sin(psi) - np.sin(psi0))) / w
-    else:
-        x = (u * np.cos(psi0) - v * np.sin(psi0)) * t
-        y = (u * np.sin(psi0) + v * np.cos(psi0)) * t
+    # The arc's chord: sin(psi) - sin(psi0) = 2 cos(mid) sin(w t / 2) and likewise for cos,
+    # so no difference of nearly equal numbers is divided by a small w (at w = 1e-9 the
+    # textbook form lost 1e-7 m and failed a 1e-8 check).
+    mid = psi0 + 0.5 * w * t
+    chord = t if w == 0.0 else 2.0 * np.sin(0.5 * w * t) / w
+    x = chord * (u * np.cos(mid) - v * np.sin(mid))
+    y = chord * (u * np.sin(mid) + v * np.cos(mid))
     return t, x, y, psi
 
 
