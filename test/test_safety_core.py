@@ -123,12 +123,14 @@ def test_fix_gain_one_takes_the_fix_as_it_is():
 
     The default fix_gain 1 keeps the fix exactly (no blend, bit-identical paper runs).
 
-    Broken on purpose once: blend weight 0.9 for gain 1: the test failed.
+    Broken on purpose once: blend weight 0.9 for gain 1: the test failed; and (by
+    the mutation script) `fix_gain < 1.0` made `<=` (a blend with weight 1, off by
+    rounding): the test failed.
     """
     tr = still_tracker()
-    tr.add_fix('left', 0.0, (10.0, 1.0))
-    tr.add_fix('left', 1.0, (14.25, -1.5))
-    assert tr.tracks['left'].p == (14.25, -1.5)
+    tr.add_fix('left', 0.0, (10.1, 1.0))
+    tr.add_fix('left', 1.0, (0.3, -1.5))  # 10.1 + (0.3 - 10.1) would be 0.3000000000000007
+    assert tr.tracks['left'].p == (0.3, -1.5)
 
 
 # ----- stage-2 overshoot (core/runtime.py) -------------------------------------------
@@ -705,3 +707,49 @@ def test_a_stamp_exactly_max_stamp_ahead_past_the_clock_is_not_a_clock_jump():
     assert rt.on_twist(5.5, 1.0, 0.0, 0.0, BASE, now=4.0) == 'stamp_ahead'
     assert rt.on_twist(3.0, 1.0, 0.0, 0.0, BASE, now=3.0) is None  # 5 > 3 + 1: forgotten
     assert rt.counts['twist_clock_back'] == 1
+
+
+def test_tracker_edge_rules_same_stamps_oldest_velocity_and_no_propagation():
+    """
+    Check the tracker's edge rules, each with numbers worked out by hand.
+
+    A velocity with the stamp of the last one replaces it; a fix stamped before the
+    first velocity is carried with that first velocity; a fix with the stamp of the
+    last accepted one is taken (only older is stamp_backwards); a fix exactly at the
+    gate is taken; usbl.propagate false keeps fixes as measured. Broken on purpose
+    once (by the mutation script): the same-stamp replacement dropped, the hold of
+    the oldest velocity dropped, `t_m < t_fix` made `<=`, the gate's `>` made `>=`,
+    and propagate's `or` made `and`: each failed this test.
+    """
+    tr = FixTracker(PAPER.usbl)
+    tr.add_velocity(1.0, 5.0, 0.0, 0.0)
+    tr.add_velocity(1.0, 2.0, 0.0, 0.0)  # same stamp: replaces
+    assert list(tr.vel) == [(1.0, 2.0, 0.0, 0.0)]
+    assert tr.add_fix('left', 0.0, (10.0, 1.0)) is None  # before the first velocity
+    tr.advance(2.0)
+    assert tr.tracks['left'].p == pytest.approx((6.0, 1.0), abs=1e-12)  # 2 s at 2 m/s
+    assert tr.add_fix('left', 0.0, (10.0, 1.0)) is None  # the same stamp again: taken
+    tr = still_tracker(gate=3.0, gate_growth=1.0)
+    tr.add_fix('left', 0.0, (10.0, 1.0))
+    assert tr.add_fix('left', 1.0, (14.0, 1.0)) is None  # 4 m = 3 + 1 * 1: at the gate
+    off = FixTracker(PAPER.with_values({'usbl.propagate': False}).usbl)
+    off.add_velocity(0.0, 2.0, 0.0, 0.0)
+    off.add_fix('left', 0.0, (10.0, 1.0))
+    off.advance(3.0)
+    assert off.tracks['left'].p == (10.0, 1.0)
+
+
+@pytest.mark.parametrize('order', ['saturate_then_filter', 'filter_then_saturate'])
+def test_filter_rate_is_w_c_times_input_minus_state_per_axis(order):
+    """
+    Check the continuous filter's y_dot = w_c (input - y), each axis its own.
+
+    Broken on purpose once (by the mutation script): `x - y` made `x + y`, and an
+    axis index shifted: with y = 0 (the other test) both passed; here they fail.
+    """
+    a = PAPER.with_values({'actuation.filter_cutoff': 0.5,
+                           'actuation.filter_order': order}).actuation
+    x, y = (800.0, -30.0, 3000.0), (100.0, 10.0, -50.0)
+    target = (500.0, -30.0, 1500.0) if order == 'saturate_then_filter' else x
+    assert actuation.filter_rate(x, y, a) == pytest.approx(
+        tuple(0.5 * (g - h) for g, h in zip(target, y)), rel=1e-12)

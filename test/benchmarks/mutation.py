@@ -91,6 +91,24 @@ EQUIVALENT = {
         'StepResult field',
     ('runtime', 'if len(f) > 1:', '> -> >='):
         'de-duplicating a list of one fault leaves it as it is',
+    ('fixes', '@dataclass(frozen=True)', 'True -> False'):
+        'frozen only makes an assignment to a field raise; no code assigns to a Track '
+        'field (a new Track is made instead)',
+    ('fixes', 'if abs(a) > 1e-6:', '> -> >='):
+        'at |a| = 1e-6 exactly the closed form and its series agree to ~1e-19 relative, '
+        'far below the rounding of either',
+    ('actuation', 'return (la if a > la else (-la if a < -la else a),', '< -> <='):
+        'at equality the clipped value is the input itself: the same number either way',
+    ('actuation', 'return (la if a > la else (-la if a < -la else a),', '> -> >='):
+        'at equality the clipped value is the input itself: the same number either way',
+    ('actuation', 'lb if b > lb else (-lb if b < -lb else b),', '> -> >='):
+        'at equality the clipped value is the input itself: the same number either way',
+    ('actuation', 'lb if b > lb else (-lb if b < -lb else b),', '< -> <='):
+        'at equality the clipped value is the input itself: the same number either way',
+    ('actuation', 'lc if c > lc else (-lc if c < -lc else c))', '> -> >='):
+        'at equality the clipped value is the input itself: the same number either way',
+    ('actuation', 'lc if c > lc else (-lc if c < -lc else c))', '< -> <='):
+        'at equality the clipped value is the input itself: the same number either way',
 }
 
 BINOP_SWAP = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult,
