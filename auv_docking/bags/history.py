@@ -16,6 +16,7 @@ decoding, so a bag of any size is plotted in bounded memory.
 """
 
 from array import array
+from collections import namedtuple
 import math
 import struct
 
@@ -26,8 +27,10 @@ from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
 from ..core.fixes import propagate
 from ..core.geometry import yaw_of_quaternion
+from ..core.scene import pose_from_fixes
 from ..ros import cdr
 
+_Station = namedtuple('_Station', 't_l t_r')  # the two points scene.pose_from_fixes reads
 TOPICS = {'odom': 'sim/odom', 'twist': 'nav/twist', 'cmd': 'cmd/wrench',
           'errors': 'docking/errors', 'state': 'docking/state',
           'left': 'usbl/left', 'right': 'usbl/right'}
@@ -104,18 +107,6 @@ def pair_fixes(t_l, p_l, t_r, p_r, tv=None, vel=None, max_age_s: float = 5.0,
         else:
             left[n], right[n] = p_l[a], p_r[b]
     return t_out, left, right
-
-
-def pose_from_fixes(t_l, t_r, station):
-    """Return (x, y, psi) of the body from paired body-frame fixes t_l, t_r (n, 2) [m]."""
-    (lx, ly), (rx, ry) = station
-    d_b = t_l - t_r
-    psi = math.atan2(ly - ry, lx - rx) - np.arctan2(d_b[:, 1], d_b[:, 0])
-    ts = 0.5 * (t_l + t_r)
-    c, s = np.cos(psi), np.sin(psi)
-    x = 0.5 * (lx + rx) - (c * ts[:, 0] - s * ts[:, 1])
-    y = 0.5 * (ly + ry) - (s * ts[:, 0] + c * ts[:, 1])
-    return x, y, np.arctan2(np.sin(psi), np.cos(psi))
 
 
 def _roles(conns, path):
@@ -237,7 +228,7 @@ def read_history(path, station=((1.0, 0.0), (-1.0, 0.0)), max_points: int = MAX_
             raise BagError(f'{path}: no left and right fixes close enough in time to pair '
                            f'(within {max_age_s if len(t_v) else tol_s:g} s)')
         h['t'] = t
-        h['x'], h['y'], h['psi'] = pose_from_fixes(pl, pr, station)
+        h['x'], h['y'], h['psi'] = pose_from_fixes(pl, pr, _Station(*station))
     elif len(errors_t):
         h['t'] = np.asarray(errors_t)
     else:
