@@ -144,7 +144,8 @@ def test_controller_prints_its_stage_changes(tmp_path):
     """
     Check a controller process says, one line each: its parameters, every stage, docked.
 
-    Read from the process output (console; the same lines go to /rosout).
+    Read from the process output (console; the same lines go to /rosout). Broken on
+    purpose once: with publish_state not logging, the stage lines were missing.
     """
     env = _env(tmp_path, next_domain_id())
     with live_nodes(tmp_path, env, []):
