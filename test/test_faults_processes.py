@@ -131,9 +131,16 @@ def test_a_signal_to_the_group_is_one_line_and_a_readable_bag(tmp_path, sig, cod
 
 @pytest.mark.parametrize('mode', [[], ['--processes']])
 def test_timeout_is_honoured_in_both_modes(tmp_path, mode):
-    """Check --timeout 3 ends the run with one line and exit 1, in-process and processes."""
+    """
+    Check --timeout ends the run with one line and exit 1, in-process and processes.
+
+    From 400 m out the paper's law runs away along the line to t_max (600 s simulated,
+    ~10 s in one process on an idle machine): from the paper's start the in-process run
+    docked in 2.4 s, before the 3 s timeout, and the test failed on an idle machine.
+    """
     t0 = time.monotonic()
-    r = subprocess.run(_tool('docking_scenario') + mode + ['--timeout', '3'],
+    r = subprocess.run(_tool('docking_scenario') + mode + ['--timeout', '3', '--set',
+                                                           'initial.x=-400.0'],
                        env=_env(tmp_path), capture_output=True, text=True, timeout=120)
     wall = time.monotonic() - t0
     assert r.returncode == 1, r.stderr

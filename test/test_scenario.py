@@ -80,6 +80,22 @@ def test_bag_holds_every_topic_with_types_and_counts(tmp_path):
     assert (stamps[1:] - stamps[:-1] > 0).all()  # one command per step, in order
 
 
+def _folder_bytes(folder: Path) -> int:
+    """
+    Return the bytes in folder's files (0 before it exists).
+
+    A file renamed away between the listing and its stat (the recorder's atomic
+    metadata.yaml write) counts 0: the stat raised FileNotFoundError in CI.
+    """
+    total = 0
+    for f in folder.iterdir() if folder.is_dir() else ():
+        try:
+            total += f.stat().st_size
+        except FileNotFoundError:
+            pass
+    return total
+
+
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
 def test_signal_mid_run_closes_the_bag(tmp_path, sig):
     """Check SIGTERM/SIGINT mid-run: exit 143/130, no traceback, the bag complete, readable."""
@@ -90,8 +106,7 @@ def test_signal_mid_run_closes_the_bag(tmp_path, sig):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                          cwd=Path(__file__).parent.parent)
     try:
-        wait_until(lambda: bag.is_dir() and sum(f.stat().st_size for f in bag.iterdir())
-                   > 100_000, 60.0, 'the bag to fill')
+        wait_until(lambda: _folder_bytes(bag) > 100_000, 60.0, 'the bag to fill')
         p.send_signal(sig)
         out, err = p.communicate(timeout=60)
     finally:
