@@ -315,19 +315,26 @@ def test_one_frame_id_a_node_frame_is_refused(tmp_path):
                                                      str(path)])
 
 
-def test_graph_runs_in_another_body_frame():
+def test_graph_runs_in_another_body_frame(tmp_path):
     """
     Check the plant, the USBL simulator and the controller all use safety.frame_id.
 
     With another body frame the controller takes every fix and twist: no fault, one
-    docking/errors vector per step. Broken on purpose once (the plant's twist left in
-    base_link, as before): the controller went to the safe state ('fault').
+    docking/errors vector per step; the bag shows the frame on every body-frame topic
+    and as the ground truth's child frame. Broken on purpose once (the plant's twist
+    left in base_link, as before): the controller went to the safe state ('fault').
     """
     from auv_docking.config import load_scenario
     from auv_docking.harness import run_scenario
+    from auv_docking.bags.reader import read_topics
     s = load_scenario('paper.yaml', ['safety.frame_id=auv1/base_link', 'sim.t_max=3.0'])
-    summ = run_scenario(s, domain_id=next_domain_id())
+    summ = run_scenario(s, bag=tmp_path / 'bag', domain_id=next_domain_id())
     assert summ['stage'] == 'stage1' and summ['steps'] >= 295, summ
+    data = read_topics(tmp_path / 'bag', ['nav/twist', 'usbl/left', 'cmd/wrench', 'sim/odom'])
+    body = ('nav/twist', 'usbl/left', 'cmd/wrench')
+    frames = {t: {m.header.frame_id for m in data[t].messages} for t in body}
+    assert frames == {t: {'auv1/base_link'} for t in body}, frames
+    assert {m.child_frame_id for m in data['sim/odom'].messages} == {'auv1/base_link'}
 
 
 CONFIGS = sorted((Path(__file__).resolve().parent.parent / 'config').glob('*.yaml'))

@@ -83,9 +83,9 @@ class PlantSimulator(Node):
         Odometry first: the USBL simulator's fixes, computed from it, are the controller's
         last inputs of a step; the twist goes straight to the controller and comes earlier.
         """
-        self.odom_pub.publish(convert.odom_cdr(self.x, self.t_ns))
-        t = self.t_ns * 1e-9
         s = self.scenario
+        self.odom_pub.publish(convert.odom_cdr(self.x, self.t_ns, s.safety.frame_id))
+        t = self.t_ns * 1e-9
         if twist_too:
             nz = noise_row(self.noise, t, s.noise.rate_hz) if s.noise.enabled else None
             m = measure(self.x, s, nz)

@@ -209,10 +209,10 @@ def wrench_of_cdr(raw):
     return t_ns, (wr[0], wr[1], wr[5])
 
 
-def odom_cdr(x, t_ns: int) -> bytes:
-    """Return the ground-truth Odometry bytes (odom -> base_link) of x, as odom_msg."""
+def odom_cdr(x, t_ns: int, body: str = 'base_link') -> bytes:
+    """Return the ground-truth Odometry bytes (odom -> body frame) of x, as odom_msg."""
     h = 0.5 * x[2]
-    return cdr.ODOMETRY.template('odom', 'base_link').pack(
+    return cdr.ODOMETRY.template('odom', body).pack(
         t_ns, x[0], x[1], 0.0, 0.0, 0.0, math.sin(h), math.cos(h),
         x[3], x[4], 0.0, 0.0, 0.0, x[5])
 
