@@ -55,6 +55,7 @@ GRAPH_TOPICS = {
     'docking/state': ('diagnostic_msgs/msg/DiagnosticStatus', qos.LATCHED),
     'docking/errors': ('sensor_msgs/msg/JointState', qos.RELIABLE),
     'docking/markers': ('visualization_msgs/msg/MarkerArray', qos.LATCHED),
+    'docking/current': ('geometry_msgs/msg/Vector3Stamped', qos.RELIABLE),
     'sim/odom': ('nav_msgs/msg/Odometry', qos.RELIABLE),
     'sim/usbl_ready': ('std_msgs/msg/Header', qos.RELIABLE),
     '/clock': ('rosgraph_msgs/msg/Clock', qos.CLOCK),
@@ -72,10 +73,19 @@ class HarnessError(RuntimeError):
 
 
 def write_params_file(scenario, path, node_params=None):
-    """Write the scenario (and node-only parameters) as a ROS 2 parameter file."""
-    doc = {'/**': {'ros__parameters': scenario_tree(scenario)}}
+    """
+    Write the scenario (and node-only parameters) as a ROS 2 parameter file.
+
+    The ocean current is the plant's truth: it goes in plant_simulator's own block only,
+    every other node (the controller) sees the default current.* = 0.
+    """
+    tree = scenario_tree(scenario)
+    plant_current = tree.pop('current')
+    doc = {'/**': {'ros__parameters': tree}}
     for node, params in (node_params or {}).items():
         doc[node] = {'ros__parameters': dict(params)}
+    doc.setdefault('plant_simulator', {'ros__parameters': {}})
+    doc['plant_simulator']['ros__parameters']['current'] = plant_current
     Path(path).write_text(yaml.safe_dump(doc, sort_keys=False))
     return Path(path)
 

@@ -33,7 +33,7 @@ from .usbl import NOISE_COLS, noise_table
 # numba's cache checks the kernel's own file only, not the core modules compiled into
 # it: cache them in a folder named after a hash of all the sources they are built from
 # (a test checks that this lists every core module core.loop imports, transitively).
-SOURCES = ('actuation', 'approach', 'batch', 'fixes', 'geometry', 'jit', 'loop',
+SOURCES = ('actuation', 'approach', 'batch', 'current', 'fixes', 'geometry', 'jit', 'loop',
            'observer', 'params', 'stage1', 'stage2', 'supervisor', 'usbl', 'vehicle')
 
 
@@ -71,6 +71,7 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     supervisor.STAGE_CODE), 'final' (N x 6 plant state at the stop or t_max) and 'traj'
     (N x n x 2 positions every rec_every steps, NaN after the end).
     """
+    loop.check_wired(s)
     x0s = np.ascontiguousarray(x0s, dtype=float)
     n = x0s.shape[0]
     n_rec = int(math.ceil(s.sim.t_max / s.sim.dt / rec_every)) + 2

@@ -10,6 +10,7 @@ from dataclasses import dataclass, replace
 
 from . import actuation
 from . import approach
+from . import current as cur
 from . import observer
 from . import supervisor as sup
 from .params import Scenario
@@ -36,6 +37,20 @@ class ControllerState:
     l_x_bar: float = 0.0  # [m] low-passed l_x of the homing hand-over (mode anywhere)
     l_y_bar: float = 0.0  # [m] low-passed |l_y| of the hand-over, from the first fix
     obs: observer.Memory | None = None  # station observer, between steps
+    cur: tuple | None = None  # current estimator: t, u_hat, v_hat, c_sx, c_sy, u, v, w, b,
+    #                           t_start (SI; core.current), None until its first step
+    declined_from: Stage | None = None  # the stage a decline left (resumed after)
+    hold: tuple | None = None  # [m] declined: hold point, station frame
+
+
+def current_estimate(cs: ControllerState) -> tuple:
+    """Return the station-frame current estimate (c_x, c_y) [m/s] (0 before the first)."""
+    return (0.0, 0.0) if cs.cur is None else (cs.cur[3], cs.cur[4])
+
+
+def current_body(cs: ControllerState, m: Measurement) -> tuple:
+    """Return the current estimate in the body frame of the fixes m [m/s]."""
+    return cur.to_body(current_estimate(cs), cur.bearing(m.t_l, m.t_r))
 
 
 @dataclass(frozen=True)
@@ -61,6 +76,8 @@ def initial_state(s: Scenario, started: bool = False, t: float = 0.0) -> Control
 
 def law(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: Scenario):
     """Return (tau_cmd, terms) of the active stage's law; zero when not active."""
+    if s.estimator.enabled:
+        return law_current(stage, m, t, cs, s)
     if stage == Stage.HOMING:
         terms = approach.homing_law(m.t_l, m.t_r, m.u, m.v, m.w, cs.side, s.stage1,
                                     s.vehicle, s.approach)
@@ -73,6 +90,80 @@ def law(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: Scenario
                            cs.profile.at(t), s.stage2, s.vehicle)
         return (terms.tau_u, terms.tau_v, terms.tau_w), terms
     return ZERO3, None
+
+
+def law_current(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: Scenario):
+    """
+    Return (tau_cmd, terms) of the active stage's law with the current counteracted.
+
+    With estimator.filter_velocity the laws see the estimator's over-ground velocity.
+    """
+    cb = current_body(cs, m)
+    if s.estimator.filter_velocity and cs.cur is not None:
+        m = Measurement(m.t_l, m.t_r, cs.cur[1], cs.cur[2], m.w)
+    if stage == Stage.HOMING:
+        vl, vr = approach.virtual_fixes(m.t_l, m.t_r, cs.side, s.approach.lateral_offset)
+        terms = cur.stage1_law_c(vl, vr, m.u, m.v, m.w, cb, s.stage1, s.vehicle)
+        return (terms.tau_u, 0.0, terms.tau_w), terms
+    if stage == Stage.STAGE1:
+        terms = cur.stage1_law_c(m.t_l, m.t_r, m.u, m.v, m.w, cb, s.stage1, s.vehicle)
+        return (terms.tau_u, 0.0, terms.tau_w), terms
+    if stage == Stage.STAGE2:
+        terms = cur.stage2_law_c(m.t_l, m.t_r, m.u, m.v, m.w, cb, cs.psi_hat_v, cs.psi_hat_w,
+                                 cs.profile.at(t), s.stage2, s.vehicle)
+        return (terms.tau_u, terms.tau_v, terms.tau_w), terms
+    if stage == Stage.DECLINED:
+        vl, vr = cur.hold_fixes(m.t_l, m.t_r, cs.hold, cb)
+        terms = cur.stage2_law_c(vl, vr, m.u, m.v, m.w, cb, cs.psi_hat_v, cs.psi_hat_w,
+                                 ZERO3, s.stage2, s.vehicle)
+        return (terms.tau_u, terms.tau_v, terms.tau_w), None
+    return ZERO3, None
+
+
+def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario):
+    """
+    Return the state after the current estimator has seen m at t [s] (core.current).
+
+    The wrench applied over the period is the last one sent; after a gap longer than
+    safety.velocity_timeout (a safe state) the velocity part restarts from m, the
+    current estimate is kept.
+    """
+    b = cur.bearing(m.t_l, m.t_r)
+    o = cs.cur
+    if o is None:
+        x, t0 = cur.initial(m.u, m.v), t
+    else:
+        h, t0 = t - o[0], o[9]
+        if 0.0 <= h <= s.safety.velocity_timeout:
+            x = cur.step(o[1:5], o[5:9], (m.u, m.v, m.w, b), cs.tau_last, h, s.vehicle,
+                         s.estimator)
+        else:
+            x = (m.u, m.v, o[3], o[4])
+    return replace(cs, cur=(t, *x, m.u, m.v, m.w, b, t0))
+
+
+def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
+    """Return the state after the decline decision (homing, stage 1, declined only)."""
+    stage = cs.sup.stage
+    if stage not in (Stage.HOMING, Stage.STAGE1, Stage.DECLINED):
+        return cs
+    c = current_estimate(cs)
+    v_lim = cur.authority_limit(s.vehicle, s.actuation)
+    was = stage == Stage.DECLINED
+    committed = not was and range_to_dock(m.t_l, m.t_r) < (
+        s.supervisor.switch_range + s.estimator.hold_margin)
+    now = cur.decide(was, c[0], t - cs.cur[9], committed, s.estimator, v_lim)
+    if now and not was:
+        hold = cur.hold_point(m.t_l, m.t_r, s.supervisor.switch_range
+                              + s.estimator.hold_margin)
+        why = (f'{cur.REASON}: cross-track current {abs(c[0]):.3f} m/s >= '
+               f'{s.estimator.decline_ratio} x authority limit {v_lim:.3f} m/s')
+        return replace(cs, sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold)
+    if was and not now:
+        why = (f'resumed: cross-track current {abs(c[0]):.3f} m/s <= '
+               f'{s.estimator.resume_ratio} x authority limit {v_lim:.3f} m/s')
+        return replace(cs, sup=sup.resume(cs.sup, cs.declined_from, t, why))
+    return cs
 
 
 def engage_stage2(cs: ControllerState, m: Measurement, t: float, s: Scenario):
@@ -143,6 +234,8 @@ def step(cs: ControllerState, m: Measurement, t: float, dt: float, s: Scenario,
     """
     if observer.enabled(s.usbl):
         cs, m = observe(cs, m, t, s)
+    if s.estimator.enabled:
+        cs = decline_step(estimate_current(cs, m, t, s), m, t, s)
     r = range_to_dock(m.t_l, m.t_r)
     cs = advance_stage(cs, r if range_m is None else range_m, m, t, s)
     stage = cs.sup.stage

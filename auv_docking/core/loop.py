@@ -42,7 +42,8 @@ NAN = math.nan
 COLS = ('t', 'x', 'y', 'psi', 'u', 'v', 'w', 'tau_u_cmd', 'tau_v_cmd', 'tau_w_cmd',
         'tau_u', 'tau_v', 'tau_w', 'stage', 'range', 'l_x', 'l_y', 'alpha_1',
         'z1', 'z2', 'z3x', 'z3y', 'z4', 'z6x', 'z6y', 'z7', 'z8x', 'z8y', 'z9', 'l_xd',
-        'psi_hat_Du', 'psi_hat_Duu', 'psi_hat_Dv', 'psi_hat_Dvv', 'psi_hat_Dw', 'psi_hat_Dww')
+        'psi_hat_Du', 'psi_hat_Duu', 'psi_hat_Dv', 'psi_hat_Dvv', 'psi_hat_Dw', 'psi_hat_Dww',
+        'current_x', 'current_y')  # current_*: the onboard estimate, station frame [m/s]
 COL = {name: i for i, name in enumerate(COLS)}
 C_TERMS = COL['z1']  # the 12 law terms z1 .. l_xd of `deriv`, NaN where not defined
 
@@ -134,6 +135,26 @@ def locate(X, t: float, h: float, p, s, k1, thr: float, w):
         if b - a < EVENT_TOL:
             break
     return b, Xb
+
+
+def check_wired(s) -> None:
+    """
+    Raise ParameterError for what this loop does not run yet (issue #12).
+
+    The current estimator and a time-varying or speed/direction current run in ZOH mode
+    (sim.continuous false: core.controller, what the node runs) and in the plant node,
+    not here yet: refused rather than silently ignored.
+    """
+    from .params import ParameterError
+    c = s.current
+    if s.estimator.enabled:
+        raise ParameterError('estimator.enabled: the current estimator runs in ZOH mode only '
+                             '(sim.continuous=false) and on the nodes; the continuous loop '
+                             'and campaigns do not run it yet')
+    if c.speed != 0.0 or c.rotation_rate != 0.0 or c.strength_amplitude != 0.0:
+        raise ParameterError('current.speed, rotation_rate, strength_amplitude: ZOH mode '
+                             '(sim.continuous=false) and the plant node only; the continuous '
+                             'loop and campaigns take current.x/y')
 
 
 @jitable(inline='always')

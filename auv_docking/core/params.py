@@ -459,12 +459,6 @@ def check_scenario(s: Scenario) -> None:
         raise ParameterError(
             f'estimator.resume_ratio = {s.estimator.resume_ratio} must be below '
             f'estimator.decline_ratio = {s.estimator.decline_ratio} (hysteresis)')
-    if s.estimator.enabled:
-        raise ParameterError('estimator.enabled: the onboard current estimator '
-                             '(core/current.py) is not wired into the controller yet')
-    if c.speed != 0.0 or c.rotation_rate != 0.0 or c.strength_amplitude != 0.0:
-        raise ParameterError('current.speed, rotation_rate, strength_amplitude: not wired '
-                             'into the plant yet (core.current.current_at); give current.x/y')
     if s.sim.control_rate_hz * s.sim.dt > 1.0 + 1e-9:
         raise ParameterError(
             f'sim.control_rate_hz = {s.sim.control_rate_hz} is faster than 1/sim.dt')

@@ -36,7 +36,7 @@ import math
 from . import controller
 from . import supervisor as sup
 from .fixes import FixTracker
-from .params import Scenario
+from .params import Current, Scenario
 from .stage2 import distances
 from .supervisor import ACTIVE, Stage
 from .usbl import baseline, Measurement
@@ -60,10 +60,21 @@ def finite(*xs) -> bool:
     return all(math.isfinite(x) for x in xs)
 
 
+def controller_scenario(s: Scenario) -> Scenario:
+    """
+    Return the scenario the controller runs on: the plant's current removed.
+
+    The current is the plant's truth (core.current): a controller that read it would
+    know what a vehicle cannot; it estimates it instead (estimator section).
+    """
+    return s if s.current == Current() else replace(s, current=Current())
+
+
 class ControllerRuntime:
     """Input checks, fix tracking, safe states and the pure controller, for one vehicle."""
 
     def __init__(self, s: Scenario, started: bool = False, t: float = 0.0):
+        s = controller_scenario(s)
         self.s = s
         self.cs = controller.initial_state(s, started=started, t=t)
         self.tracker = FixTracker(s.usbl)

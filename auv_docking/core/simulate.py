@@ -16,6 +16,8 @@ import time
 import numpy as np
 
 from . import loop
+from .controller import current_estimate
+from .current import current_at
 from .loop import COL, COLS, EVENT_TOL, NAN  # noqa: F401 (EVENT_TOL, COLS re-exported)
 from .params import Scenario
 from .runtime import ControllerRuntime
@@ -73,11 +75,11 @@ def final_errors(pose, s: Scenario) -> dict:
     return {'l_x': float(l_x), 'l_y': float(l_y), 'alpha_1': float(alpha_1(t_l, t_r))}
 
 
-def log_row(t, x, tau_cmd, tau, stage, rng, terms, l_xd, pv, pw, m):
-    """Return one history row of the ZOH loop."""
+def log_row(t, x, tau_cmd, tau, stage, rng, terms, l_xd, pv, pw, m, c=(NAN, NAN)):
+    """Return one history row of the ZOH loop (c: current estimate, NaN if none)."""
     l_x, l_y = distances(m.t_l, m.t_r)
     row = [t, *x[:6], *tau_cmd, *tau, STAGE_CODE[stage], rng, l_x, l_y,
-           alpha_1(m.t_l, m.t_r)] + [NAN] * 12 + [*pv, *pw]
+           alpha_1(m.t_l, m.t_r)] + [NAN] * 12 + [*pv, *pw, *c]
     if isinstance(terms, Stage1Terms):
         row[COL['z1']:COL['z4'] + 1] = [terms.z1, terms.z2, *terms.z3, terms.z4]
     elif isinstance(terms, Stage2Terms):
@@ -110,6 +112,7 @@ def simulate(s: Scenario) -> Result:
 
 def _run_continuous(s: Scenario):
     """Continuous mode: core.loop.run as Python; returns (log, events, t_end)."""
+    loop.check_wired(s)
     table = noise_table(s.noise, s.sim.t_max)
     log = _new_log(int(math.ceil(s.sim.t_max / s.sim.dt)) + 4)
     events = np.full(len(EVENTS), NAN)
@@ -128,7 +131,6 @@ def _run_zoh(s: Scenario):
     Tc = 1.0 / s.sim.control_rate_hz
     n_sub = max(1, int(round(Tc / s.sim.dt)))
     h = Tc / n_sub
-    current = (s.current.x, s.current.y)
     dock = dock_position(s.station)
     rt = ControllerRuntime(s, started=True)
     usim = UsblSimulator(s)
@@ -141,7 +143,7 @@ def _run_zoh(s: Scenario):
         t = k * Tc
         xl = x
         nz = noise_row(noise, t, s.noise.rate_hz) if s.noise.enabled else None
-        m = measure(xl, s, nz)
+        m = measure(xl, s, nz, t)
         for f in usim.fixes(t_prev, x_prev, t, xl):
             rt.on_fix(f.side, f.t_stamp, f.p[0], f.p[1], frame)
         rt.on_twist(t, m.u, m.v, m.w, frame)
@@ -151,15 +153,16 @@ def _run_zoh(s: Scenario):
         res = rt.step(t, Tc, range_m=rng)
         cs = rt.cs
         l_xd = cs.profile.at(t)[0] if cs.profile is not None else NAN
+        c = current_estimate(cs) if s.estimator.enabled else (NAN, NAN)
         if res.out is not None:
             log[k] = log_row(t, x, res.out.tau_cmd, res.out.tau, cs.sup.stage,
-                             res.out.range_m, res.out.terms, l_xd, pv, pw, res.measurement)
+                             res.out.range_m, res.out.terms, l_xd, pv, pw, res.measurement, c)
         else:
             log[k] = log_row(t, x, res.tau, res.tau, Stage.FAULT if res.faults
-                             else cs.sup.stage, NAN, None, l_xd, pv, pw, m)
+                             else cs.sup.stage, NAN, None, l_xd, pv, pw, m, c)
         if cs.sup.stage not in ACTIVE or t >= s.sim.t_max - 1e-9:
             return log[:k + 1], cs
         x_prev, t_prev = xl, t
-        for _ in range(n_sub):
-            x = rk4_plant(x, res.tau, h, s, current)
+        for i in range(n_sub):  # the current held over each substep (core.current)
+            x = rk4_plant(x, res.tau, h, s, current_at(s.current, t + i * h))
     return log[:n_ticks], rt.cs  # pragma: no cover

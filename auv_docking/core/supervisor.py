@@ -22,17 +22,19 @@ class Stage(str, Enum):
     STAGE1 = 'stage1'
     STAGE2 = 'stage2'
     DOCKED = 'docked'
+    DECLINED = 'declined'
     ABORTED = 'aborted'
     FAULT = 'fault'
 
 
-ACTIVE = (Stage.HOMING, Stage.STAGE1, Stage.STAGE2)
+# DECLINED (core.current): holding off outside the switch circle, resumes by itself.
+ACTIVE = (Stage.HOMING, Stage.STAGE1, Stage.STAGE2, Stage.DECLINED)
 
 # Stage codes: what compiled code, the simulators' logs and docking/state carry.
-IDLE, STAGE1, STAGE2, DOCKED, ABORTED, FAULT, HOMING = range(7)
+IDLE, STAGE1, STAGE2, DOCKED, ABORTED, FAULT, HOMING, DECLINED = range(8)
 STAGE_CODE = {Stage.IDLE: IDLE, Stage.STAGE1: STAGE1, Stage.STAGE2: STAGE2,
               Stage.DOCKED: DOCKED, Stage.ABORTED: ABORTED, Stage.FAULT: FAULT,
-              Stage.HOMING: HOMING}
+              Stage.HOMING: HOMING, Stage.DECLINED: DECLINED}
 STAGE_OF = {code: stage for stage, code in STAGE_CODE.items()}
 
 # Per-run events of a campaign (core.batch, core.batch_py): times [s] (NaN where an
@@ -73,6 +75,20 @@ def abort(s: SupervisorState, t: float, why: str) -> SupervisorState:
     if s.stage not in ACTIVE and s.stage != Stage.IDLE:
         return s
     return replace(s, stage=Stage.ABORTED, reason=why)
+
+
+def decline(s: SupervisorState, t: float, why: str) -> SupervisorState:
+    """Decline the approach from homing or stage 1 (core.current): hold off, report why."""
+    if s.stage not in (Stage.HOMING, Stage.STAGE1):
+        return s
+    return replace(s, stage=Stage.DECLINED, reason=why)
+
+
+def resume(s: SupervisorState, stage: Stage, t: float, why: str) -> SupervisorState:
+    """Resume the stage a decline left (homing or stage 1)."""
+    if s.stage != Stage.DECLINED:
+        return s
+    return replace(s, stage=stage, reason=why)
 
 
 @jitable

@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .current import current_at
 from .geometry import world_to_body
 from .jit import is_choice, jitable
 from .params import Noise, Scenario, Station
@@ -108,9 +109,9 @@ def noise_row(table: np.ndarray, t: float, rate_hz: float):
 
 
 @jitable
-def measure(x, s: Scenario, nz=None) -> Measurement:
+def measure(x, s: Scenario, nz=None, t: float = 0.0) -> Measurement:
     """
-    Return the measurement for true state x with noise row nz (None: noise-free).
+    Return the measurement for true state x with noise row nz (None: noise-free) at t [s].
 
     Velocities are over ground (DVL bottom track): water-relative velocity plus the
     current in body axes. With the Section 2.3 suite, t_s is measured and d comes from
@@ -118,7 +119,7 @@ def measure(x, s: Scenario, nz=None) -> Measurement:
     """
     p, psi = (x[0], x[1]), x[2]
     c, sn = math.cos(psi), math.sin(psi)
-    cx, cy = s.current.x, s.current.y
+    cx, cy = current_at(s.current, t)  # the plant's truth (core.current)
     u = x[3] + c * cx + sn * cy  # + R^T V_c
     v = x[4] - sn * cx + c * cy
     w = x[5]

@@ -6,18 +6,25 @@ tracking, the law) -> cmd/wrench; publishes docking/state (latched), docking/err
 /diagnostics; services docking/start and docking/abort. On a vehicle it runs on a timer
 at the control rate (node clock); in a lockstep simulation (`lockstep: true`) it steps
 once per plant step, when ros.lockstep.Lockstep finds the step's inputs in.
+With the current estimator on (estimator.enabled, core.current) it also publishes
+docking/current, geometry_msgs/Vector3Stamped in frame `station` (origin at the dock,
+x from the right to the left transponder = cross-track, y away from the dock along the
+approach path, z = 0) [m/s], and current_x, current_y in docking/errors and /diagnostics.
+A decline (stage `declined`, reason current_exceeds_authority) is reported as WARN.
+The plant's current.* never reaches the law (core.runtime.controller_scenario).
 """
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from .options import CONTROLLER_READS, ControllerOptions
+from ..core.controller import current_estimate
 from ..core.runtime import ControllerRuntime, SAFE_WRENCH
 from ..core.stage1 import alpha_1, Stage1Terms
 from ..core.stage2 import distances, Stage2Terms
@@ -35,7 +42,8 @@ from ..ros.run import run_node
 ERROR_NAMES = ['stage', 'range', 'l_x', 'l_y', 'alpha_1', 'z1', 'z2', 'z3x', 'z3y', 'z4',
                'z6x', 'z6y', 'z7', 'z8x', 'z8y', 'z9', 'l_xd', 'tau_u_cmd', 'tau_v_cmd',
                'tau_w_cmd', 'psi_hat_Du', 'psi_hat_Duu', 'psi_hat_Dv', 'psi_hat_Dvv',
-               'psi_hat_Dw', 'psi_hat_Dww']
+               'psi_hat_Dw', 'psi_hat_Dww', 'current_x', 'current_y']
+CURRENT_FRAME = 'station'  # docking/current: see the module docstring
 
 
 def error_values(cs, out, t: float, m: Measurement) -> list:
@@ -49,7 +57,7 @@ def error_values(cs, out, t: float, m: Measurement) -> list:
         s2 = (terms.z6[0], terms.z6[1], terms.z7, terms.z8[0], terms.z8[1], terms.z9)
         l_xd = cs.profile.at(t)[0]
     return [STAGE_CODE[cs.sup.stage], out.range_m, l_x, l_y, alpha_1(m.t_l, m.t_r), *s1,
-            *s2, l_xd, *out.tau_cmd, *cs.psi_hat_v, *cs.psi_hat_w]
+            *s2, l_xd, *out.tau_cmd, *cs.psi_hat_v, *cs.psi_hat_w, *current_estimate(cs)]
 
 
 class DockingController(ManagedNode):
@@ -92,6 +100,10 @@ class DockingController(ManagedNode):
                                                            qos.COMMAND))
         self.err_pub = own(self.create_lifecycle_publisher(JointState, 'docking/errors',
                                                            qos.MONITOR))
+        # docking/current: published with the estimator on only (made always, so that the
+        # node's interface does not depend on a parameter)
+        self.current_pub = own(self.create_lifecycle_publisher(
+            Vector3Stamped, 'docking/current', qos.MONITOR))
         # Inputs are taken as CDR bytes and decoded by ros/cdr (a few us instead of building
         # message objects); a malformed message is counted and dropped.
         for side in ('left', 'right'):
@@ -244,6 +256,9 @@ class DockingController(ManagedNode):
         if res.out is not None:
             self.err_pub.publish(self.err_cdr.pack(
                 t_ns, error_values(self.cs, res.out, t, res.measurement)))
+            if self.scenario.estimator.enabled:
+                self.current_pub.publish(convert.vector3_cdr(current_estimate(self.cs), t_ns,
+                                                             CURRENT_FRAME))
         if (self.rt.stage, res.faults) != self.published:
             self.publish_state()
         if self.markers is not None:
@@ -263,8 +278,13 @@ class DockingController(ManagedNode):
             'latched_stage': sup.stage.value, 'fault': ','.join(faults),
             't_start': sup.t_start, 't_switch': sup.t_switch, 't_dock': sup.t_dock}))
         level = (DiagnosticStatus.ERROR if faults else
-                 DiagnosticStatus.WARN if sup.stage == Stage.ABORTED else DiagnosticStatus.OK)
-        self.health.set_status(level, shown.value, reason=reason, **self.rt.counts)
+                 DiagnosticStatus.WARN if sup.stage in (Stage.ABORTED, Stage.DECLINED)
+                 else DiagnosticStatus.OK)
+        extra = {}
+        if self.scenario.estimator.enabled:
+            c = current_estimate(self.cs)
+            extra = {'current_x': c[0], 'current_y': c[1]}
+        self.health.set_status(level, shown.value, reason=reason, **self.rt.counts, **extra)
 
     def refuse_inactive(self, response):
         """Return response refused ('not active: <state>') unless active, else None."""

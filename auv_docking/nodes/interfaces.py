@@ -49,7 +49,10 @@ NODES = {
              'latched: message = stage; values reason, fault, t_start, t_switch, t_dock'),
         Port('pub', 'docking/errors', 'sensor_msgs/msg/JointState',
              'name[] = variable, position[] = value: range, l_x, l_y, alpha_1, z1..z9, '
-             'l_xd, commanded tau, damping estimates'),
+             'l_xd, commanded tau, damping estimates, current_x, current_y (estimate)'),
+        Port('pub', 'docking/current', 'geometry_msgs/msg/Vector3Stamped',
+             'estimator.enabled only: onboard current estimate [m/s], frame station (x '
+             'cross-track, y away from the dock along the path)'),
         Port('pub', 'docking/markers', 'visualization_msgs/msg/MarkerArray',
              'latched, markers_rate_hz: transponders, docking path, switch circle, vehicle '
              'trail, in frame markers_frame (the station frame)'),

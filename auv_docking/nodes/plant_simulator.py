@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from .options import PLANT_READS, PlantOptions
+from ..core.current import current_at
 from ..core.usbl import measure, noise_row, noise_table
 from ..core.vehicle import rk4_plant
 from ..ros import convert, qos
@@ -25,7 +26,7 @@ from ..ros.diagnostics import Health
 from ..ros.params import declare_scenario
 from ..ros.run import run_node
 
-ACTIVE_STAGES = ('homing', 'stage1', 'stage2', 'fault')  # fault: the stage is latched
+ACTIVE_STAGES = ('homing', 'stage1', 'stage2', 'declined', 'fault')  # fault: latched
 RETRANSMIT_S = 0.5  # [s] wall time without progress before a lockstep step is resent
 
 
@@ -88,7 +89,7 @@ class PlantSimulator(Node):
         t = self.t_ns * 1e-9
         if twist_too:
             nz = noise_row(self.noise, t, s.noise.rate_hz) if s.noise.enabled else None
-            m = measure(self.x, s, nz)
+            m = measure(self.x, s, nz, t)
             self.twist_pub.publish(convert.twist_cdr(m.u, m.v, m.w, self.t_ns,
                                                      s.safety.frame_id))
 
@@ -133,10 +134,10 @@ class PlantSimulator(Node):
         """Integrate one control period with the held command."""
         s = self.scenario
         h = self.period_ns * 1e-9 / self.n_sub
-        cur = (s.current.x, s.current.y)
+        t = self.t_ns * 1e-9
         x = self.x
-        for _ in range(self.n_sub):
-            x = rk4_plant(x, self.tau, h, s, cur)
+        for i in range(self.n_sub):  # the current held over each substep (core.simulate)
+            x = rk4_plant(x, self.tau, h, s, current_at(s.current, t + i * h))
         self.x = x
         self.k += 1
 

@@ -154,6 +154,8 @@ class Template:
 HEADER = Layout('std_msgs/msg/Header', '')
 #: geometry_msgs/PointStamped: point x, y, z [m].
 POINT_STAMPED = Layout('geometry_msgs/msg/PointStamped', '3d')
+#: geometry_msgs/Vector3Stamped: vector x, y, z (docking/current [m/s]).
+VECTOR3_STAMPED = Layout('geometry_msgs/msg/Vector3Stamped', '3d')
 #: geometry_msgs/TwistStamped: linear x, y, z [m/s], angular x, y, z [rad/s].
 TWIST_STAMPED = Layout('geometry_msgs/msg/TwistStamped', '6d')
 #: geometry_msgs/WrenchStamped: force x, y, z [N], torque x, y, z [N m].

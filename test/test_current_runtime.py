@@ -1,0 +1,185 @@
+"""
+The current estimator in the onboard runtime (ZOH simulator = what the node runs).
+
+Broken on purpose once each and seen to fail: the laws fed c_b = 0 (the cross-current
+run's final |l_y| and the estimate check fail), decide() never resuming (the resume
+test stays declined), the runtime not stripping current.* (the trap raises), the
+harness writing current.* into '/**'.
+"""
+
+import copy
+import math
+
+from auv_docking.config import load_scenario
+from auv_docking.core import controller
+from auv_docking.core import current as cur
+from auv_docking.core.params import Current
+from auv_docking.core.runtime import ControllerRuntime
+from auv_docking.core.simulate import COL, rk4_plant, simulate, STAGE_CODE
+from auv_docking.core.supervisor import Stage
+from auv_docking.core.usbl import measure
+from auv_docking.harness import LOCKSTEP, write_params_file
+import numpy as np
+import pytest
+import yaml
+
+ZOH = ('sim.continuous=false', 'sim.control_rate_hz=10', 'estimator.enabled=true')
+
+
+def crossings(log, s) -> int:
+    """Return how often the logged path crosses the transponder baseline."""
+    (ax, ay), (bx, by) = s.station.t_l, s.station.t_r
+    x, y = log[:, COL['x']], log[:, COL['y']]
+    ex, ey = bx - ax, by - ay
+    d = ex * (y - ay) - ey * (x - ax)
+    n = 0
+    for i in np.nonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0)[0]:
+        r = d[i] / (d[i] - d[i + 1])
+        qx, qy = x[i] + r * (x[i + 1] - x[i]), y[i] + r * (y[i + 1] - y[i])
+        f = ((qx - ax) * ex + (qy - ay) * ey) / (ex * ex + ey * ey)
+        n += 0.0 <= f <= 1.0
+    return n
+
+
+def test_cross_current_docks_with_estimate():
+    """
+    A 0.15 m/s cross-track current (noise-free): docked, no crossing, on the path.
+
+    The onboard estimate (station frame) is within 0.01 m/s of the truth from the
+    switch on; without the estimator the same run ends 3 cm aside (measured).
+    """
+    s = load_scenario('anywhere.yaml', ZOH + ('current.speed=0.15',
+                                              'current.direction_deg=0'))
+    r = simulate(s)
+    assert r.docked and crossings(r.log, s) == 0
+    assert abs(r.summary()['final']['l_y']) < 0.01
+    sw = r.col('t') >= r.t_switch
+    err = np.hypot(r.col('current_x')[sw] - 0.15, r.col('current_y')[sw])
+    assert err.max() < 0.01
+
+
+def test_decline_then_resume_on_turning_current():
+    """
+    A 0.3 m/s cross current (1.5 x the authority limit) turning 12 deg/min.
+
+    The supervisor declines (reason current_exceeds_authority), holds outside the switch
+    circle, resumes when the cross-track part has turned below resume_ratio x limit,
+    and then docks; it never crosses the baseline.
+    """
+    s = load_scenario('anywhere.yaml', ZOH + (
+        'current.speed=0.3', 'current.direction_deg=0', 'current.rotation_rate=12',
+        'sim.t_max=900'))
+    rt = ControllerRuntime(s, started=True)
+    assert rt.s.current == Current()
+    r = simulate(s)
+    st = r.col('stage')
+    dec = st == STAGE_CODE[Stage.DECLINED]
+    assert dec.any() and r.docked
+    first, last = np.nonzero(dec)[0][[0, -1]]
+    assert st[last + 1] in (STAGE_CODE[Stage.HOMING], STAGE_CODE[Stage.STAGE1])
+    assert r.col('range')[dec].min() > s.supervisor.switch_range
+    # the estimate at the resume is below the resume threshold, at the decline above
+    v_lim = cur.authority_limit(s.vehicle, s.actuation)
+    assert abs(r.col('current_x')[first]) >= s.estimator.decline_ratio * v_lim
+    assert abs(r.col('current_x')[last + 1]) <= s.estimator.resume_ratio * v_lim
+    assert crossings(r.log, s) == 0
+
+
+class Trap:
+    """Stands for current.*: any attribute read raises."""
+
+    def __getattr__(self, name):
+        raise AssertionError(f'the controller read current.{name}')
+
+
+def test_controller_never_reads_current():
+    """
+    The controller docks (and declines) on a scenario whose current.* raises on a read.
+
+    The runtime strips current.* itself.
+    """
+    for speed, t_end in ((0.15, 400.0), (0.3, 120.0)):
+        s = load_scenario('anywhere.yaml', ZOH + (f'current.speed={speed}',))
+        trap = copy.copy(s)
+        object.__setattr__(trap, 'current', Trap())
+        cs = controller.initial_state(trap, started=True)
+        x = (10.0, -100.0, math.radians(90.0), 1.0, 0.0, 0.0)
+        dt, stages = 0.1, set()
+        for k in range(int(t_end / dt)):
+            t = k * dt
+            m = measure(x, s, None, t)
+            cs, out = controller.step(cs, m, t, dt, trap)
+            stages.add(cs.sup.stage)
+            if cs.sup.stage == Stage.DOCKED:
+                break
+            for i in range(10):
+                x = rk4_plant(x, out.tau, dt / 10, s, cur.current_at(s.current, t))
+        assert (Stage.DOCKED if speed < 0.2 else Stage.DECLINED) in stages
+    assert ControllerRuntime(s).s.current == Current()
+
+
+def test_estimator_inert_without_current():
+    """
+    Paper scenario, ZOH, no current: the estimator on changes nothing that matters.
+
+    Its estimate stays below 1e-3 m/s (the estimator integrates the velocity linearly
+    between samples, the plant does not: measured 3.8e-4), the switch and dock happen
+    at the same control step as without it. Off (the default), nothing is logged.
+    """
+    off = simulate(load_scenario('paper.yaml', ZOH[:2]))
+    on = simulate(load_scenario('paper.yaml', ZOH))
+    assert np.nanmax(np.hypot(on.col('current_x'), on.col('current_y'))) < 1e-3
+    assert on.t_switch == off.t_switch and on.t_dock == off.t_dock
+    assert np.all(np.isnan(off.col('current_x')))
+
+
+def test_current_only_in_the_plant_block(tmp_path):
+    """The harness writes current.* into plant_simulator's own block, nowhere else."""
+    s = load_scenario('anywhere.yaml', ('current.x=0.2', 'current.rotation_rate=3'))
+    doc = yaml.safe_load(write_params_file(s, tmp_path / 'p.yaml', LOCKSTEP).read_text())
+    assert 'current' not in doc['/**']['ros__parameters']
+    assert doc['plant_simulator']['ros__parameters']['current']['x'] == 0.2
+    assert doc['plant_simulator']['ros__parameters']['lockstep'] is True
+    for node in ('docking_controller', 'usbl_simulator'):
+        assert 'current' not in doc[node]['ros__parameters']
+
+
+@pytest.mark.parametrize('bad', ['estimator.decline_ratio=0', 'estimator.resume_ratio=2'])
+def test_bad_estimator_parameters(bad):
+    """Bad estimator parameters are refused with a message naming them."""
+    with pytest.raises(ValueError, match='estimator'):
+        load_scenario('anywhere.yaml', (bad,))
+
+
+@pytest.mark.parametrize('over', [('estimator.enabled=true',), ('current.speed=0.15',),
+                                  ('current.x=0.1', 'current.rotation_rate=6')])
+def test_continuous_loop_refuses_what_it_does_not_run(over):
+    """
+    The continuous loop and the batch kernel do not run the estimator or a tide yet.
+
+    simulate() in continuous mode and simulate_batch refuse with a one-line error
+    naming ZOH mode, rather than silently run without (broken on purpose once: the
+    check_wired call removed from simulate(): the run went ahead and this failed).
+    """
+    from auv_docking.core.batch import simulate_batch
+    from auv_docking.core.params import ParameterError
+    s = load_scenario('anywhere.yaml', over)
+    with pytest.raises(ParameterError, match='ZOH mode'):
+        simulate(s)
+    with pytest.raises(ParameterError, match='ZOH mode'):
+        simulate_batch(s, np.zeros((1, 6)), [0])
+
+
+def test_paper_results_bit_for_bit():
+    """
+    paper.yaml and paper_noisy.yaml give the very floats of main before the estimator.
+
+    Measured on main 6ff9035 (this machine's libm); the estimator is off in both.
+    """
+    for cfg, t_sw, t_dk in (('paper.yaml', 62.36942599232387, 154.05768209669517),
+                            ('paper_noisy.yaml', 63.899999999995856, 137.2000000000202)):
+        s = load_scenario(cfg)
+        assert not s.estimator.enabled
+        r = simulate(s)
+        assert (r.t_switch, r.t_dock) == (t_sw, t_dk)
+        assert np.all(np.isnan(r.col('current_x')))
