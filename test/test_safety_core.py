@@ -570,7 +570,14 @@ def test_supervisor_switches_once_docks_and_aborts_only_while_running():
     assert (h1.stage, h1.t_handover, h1.reason) == (Stage.STAGE1, 4.0, 'ready')
     assert sup.hand_over(s1, 4.0, 'no') == s1 and sup.hand_over(h1, 5.0, 'no') == h1
     assert sup.step(h, 0.1, 5.0, p) == h  # homing ends by hand-over only
-    assert set(sup.ACTIVE) == {Stage.HOMING, Stage.STAGE1, Stage.STAGE2}
+    # declined (core.current): from homing or stage 1 only, resumes the stage it left
+    dc = sup.decline(s1, 12.0, 'current')
+    assert (dc.stage, dc.reason) == (Stage.DECLINED, 'current')
+    assert sup.decline(s2, 12.0, 'no') == s2 and sup.resume(s1, Stage.HOMING, 1.0, 'no') == s1
+    assert sup.resume(dc, Stage.STAGE1, 13.0, 'back').stage == Stage.STAGE1
+    assert sup.step(dc, 0.1, 13.0, p) == dc  # no switch while declined
+    assert sup.abort(dc, 14.0, 'why').stage == Stage.ABORTED
+    assert set(sup.ACTIVE) == {Stage.HOMING, Stage.STAGE1, Stage.STAGE2, Stage.DECLINED}
 
 
 def test_the_safe_wrench_is_zero_force_and_torque():
