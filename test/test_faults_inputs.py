@@ -121,16 +121,23 @@ def _node(tmp_path, *ros_args, exe='auv_docking.nodes.docking_controller', timeo
 def _one_error_line(r) -> str:
     assert r.returncode == 2, r.stderr
     assert 'Traceback' not in r.stderr, r.stderr
-    ours = [ln for ln in r.stderr.splitlines() if ln.startswith('error: ')]
-    assert len(ours) == 1, r.stderr
-    return ours[0]
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith('error: '), r.stderr  # nothing else
+    return lines[0]
 
 
 @pytest.mark.ros
 @pytest.mark.parametrize('case', ['empty', 'other node', 'driver example', 'big', 'frame',
                                   'use_sim_time', 'safety frame'])
 def test_the_node_refuses_what_it_would_silently_ignore(tmp_path, case):
-    """Check docking_controller: each case is one error line and exit 2 at start."""
+    """
+    Check docking_controller: each case is one error line and exit 2 at start.
+
+    Nothing else on stderr: with the params-file check after the node's construction, a
+    managed node logged "parameters from FILE" at INFO before the error (broken once on
+    purpose: moving the check out of ManagedNode.start again failed 'empty', 'other node'
+    and 'driver example').
+    """
     f = tmp_path / 'p.yaml'
     args = ['--params-file', str(f)]
     if case == 'empty':

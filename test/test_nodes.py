@@ -346,13 +346,21 @@ def test_every_config_starts_every_node(cfg):
     Check each file in config/ is taken by every node, with its values.
 
     Broken on purpose once (the driver example's frame_id left in the usbl_driver
-    block): the driver refused it as an unknown parameter.
+    block): the driver refused it as an unknown parameter. A managed node given a file
+    with no block for it (usbl_driver_example.yaml for the controller) refuses it at
+    construction, naming the file, as run_node would.
     """
-    from auv_docking.core.params import scenario_from_nested
+    from auv_docking.core.params import ParameterError, scenario_from_nested
+    from auv_docking.ros.managed import ManagedNode
+    from auv_docking.ros.paramfiles import blocks_for
     import yaml
     data = yaml.safe_load(cfg.read_text())
     with ros_graph() as (ctx, add):
         for name, (cls, _, _) in sorted(NODES.items()):
+            if issubclass(cls, ManagedNode) and not blocks_for(data, f'/{name}'):
+                with pytest.raises(ParameterError, match=f'{cfg}: no parameters for node'):
+                    cls(context=ctx, cli_args=['--ros-args', '--params-file', str(cfg)])
+                continue
             tree = {}  # the scenario sections of the /** block, then of the node's own
             for block in ('/**', name):
                 for key, v in data.get(block, {}).get('ros__parameters', {}).items():

@@ -18,6 +18,7 @@ import sys
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from .events import overrides_count, params_files, start_events
+from .paramfiles import check_node_blocks
 from ..core.params import ParameterError
 
 OK, FAILED = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -75,7 +76,14 @@ class ManagedNode(LifecycleNode):
             destroy(entity)
 
     def start(self):
-        """With autoactivate: configure and activate now; raise what configure refused."""
+        """
+        Check the params files, then with autoactivate configure and activate now.
+
+        A params file with no block for this node is refused here (ParameterError), before
+        configure logs the parameter source: the program then exits with one line.
+        """
+        argv = sys.argv if self._cli_args == [] else []
+        check_node_blocks(params_files(self._cli_args, argv), self.get_fully_qualified_name())
         if not self.autoactivate:
             self.get_logger().info('unconfigured: waiting for the lifecycle transitions '
                                    '(configure, activate) on ~/change_state')

@@ -522,10 +522,10 @@ def processes(c: Campaign):
                     c.check('processes', name, signal_case(sig, group, when, pm))
 
     for pm in (False, True):
-        def timeout(pm=pm):
+        def timeout(pm=pm):  # from 400 m out the run lasts to t_max (the default docks in ~2.4 s)
             t0 = time.monotonic()
             r = run([str(BIN / 'docking_scenario'), *(['--processes'] if pm else []),
-                     '--timeout', '3'], env=env(), timeout=120)
+                     '--timeout', '3', '--set', 'initial.x=-400.0'], env=env(), timeout=120)
             ok, detail = one_line(r.stderr, r.returncode, 1, ('timed out',))
             return ok and not _leftover(), f'{detail} after {time.monotonic() - t0:.1f} s'
         c.check('processes', f'--timeout 3 {"--processes" if pm else "in-process"}', timeout)
@@ -604,9 +604,12 @@ def _mixed(kind):
         p = _scenario(args, env(ROS_DOMAIN_ID=str(dom)))
         if k in ('sigint', 'sigterm', 'sigkill'):
             if not _wait_commands(dom, p):
+                ended = p.poll()
                 p.kill()
-                p.communicate()
-                return False, 'did not start'
+                _, err = p.communicate()
+                last = (err.strip().splitlines() or [''])[-1][:120]
+                return False, (f'did not start: no cmd/wrench seen; harness exit {ended}, '
+                               f'stderr {last!r}')
             os.killpg(p.pid, {'sigint': signal.SIGINT, 'sigterm': signal.SIGTERM,
                               'sigkill': signal.SIGKILL}[k])
         _, err = p.communicate(timeout=120)
