@@ -440,6 +440,17 @@ def _alive(pid):
         return False
 
 
+def _catches(pid: int, sig) -> bool:
+    """Tell whether process pid has a handler for sig (SigCgt of /proc/PID/status)."""
+    try:
+        for ln in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if ln.startswith('SigCgt:'):
+                return bool(int(ln.split()[1], 16) >> (int(sig) - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
 def _wait(pred, timeout):
     ev = threading.Event()
     end = time.monotonic() + timeout
@@ -488,11 +499,12 @@ def processes(c: Campaign):
                                                                   if bag else [])
             p = _scenario(args, env(AUV_DOCKING_NODE_LOGS=str(logs), ROS_DOMAIN_ID=str(dom)))
             if when == 'start-up':
+                # processes: the first node started; in-process: the tool has taken the
+                # signal (its first lines, before the imports). Before that the interpreter
+                # itself is starting (~50 ms) and no Python program can catch it.
                 ok = _wait(lambda: p.poll() is not None or
                            (processes_mode and len(_children(p.pid)) >= 1) or
-                           (not processes_mode and time.monotonic() > 0), 60)
-                if not processes_mode:
-                    time.sleep(0.8)  # a moment in the imports (no event to wait for)
+                           (not processes_mode and _catches(p.pid, sig)), 60)
             else:
                 ok = _wait_commands(dom, p)
             if not ok:
