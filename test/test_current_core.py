@@ -140,13 +140,6 @@ def test_current_at():
         Scenario().with_values({'current.x': 0.1, 'current.speed': 0.1})
     with pytest.raises(ParameterError, match='hysteresis'):
         Scenario().with_values({'estimator.resume_ratio': 0.96})
-    # wired into the ZOH controller and the plant node, not the continuous loop (yet):
-    # the scenario takes them, the continuous loop refuses them rather than ignore them
-    from auv_docking.core.loop import check_wired
-    for over in ({'current.speed': 0.1}, {'estimator.enabled': True}):
-        s = Scenario().with_values(over)
-        with pytest.raises(ParameterError, match='ZOH mode'):
-            check_wired(s)
 
 
 def test_authority_limit():

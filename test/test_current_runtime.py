@@ -24,6 +24,7 @@ import pytest
 import yaml
 
 ZOH = ('sim.continuous=false', 'sim.control_rate_hz=10', 'estimator.enabled=true')
+CONTINUOUS = ('estimator.enabled=true',)  # core.loop, what the batch kernel runs
 
 
 def crossings(log, s) -> int:
@@ -41,15 +42,18 @@ def crossings(log, s) -> int:
     return n
 
 
-def test_cross_current_docks_with_estimate():
+@pytest.mark.parametrize('mode', [ZOH, CONTINUOUS], ids=['zoh', 'continuous'])
+def test_cross_current_docks_with_estimate(mode):
     """
     A 0.15 m/s cross-track current (noise-free): docked, no crossing, on the path.
 
     The onboard estimate (station frame) is within 0.01 m/s of the truth from the
-    switch on; without the estimator the same run ends 3 cm aside (measured).
+    switch on; without the estimator the same run ends 3 cm aside (measured), in both
+    the ZOH runtime and the continuous loop (core.loop; broken on purpose once: the
+    loop's laws fed c_b = 0, the continuous case failed on l_y).
     """
-    s = load_scenario('anywhere.yaml', ZOH + ('current.speed=0.15',
-                                              'current.direction_deg=0'))
+    s = load_scenario('anywhere.yaml', mode + ('current.speed=0.15',
+                                               'current.direction_deg=0'))
     r = simulate(s)
     assert r.docked and crossings(r.log, s) == 0
     assert abs(r.summary()['final']['l_y']) < 0.01
@@ -58,7 +62,8 @@ def test_cross_current_docks_with_estimate():
     assert err.max() < 0.01
 
 
-def test_decline_then_resume_on_turning_current():
+@pytest.mark.parametrize('mode', [ZOH, CONTINUOUS], ids=['zoh', 'continuous'])
+def test_decline_then_resume_on_turning_current(mode):
     """
     A 0.3 m/s cross current (1.5 x the authority limit) turning 12 deg/min.
 
@@ -66,7 +71,7 @@ def test_decline_then_resume_on_turning_current():
     circle, resumes when the cross-track part has turned below resume_ratio x limit,
     and then docks; it never crosses the baseline.
     """
-    s = load_scenario('anywhere.yaml', ZOH + (
+    s = load_scenario('anywhere.yaml', mode + (
         'current.speed=0.3', 'current.direction_deg=0', 'current.rotation_rate=12',
         'sim.t_max=900'))
     rt = ControllerRuntime(s, started=True)
@@ -151,23 +156,35 @@ def test_bad_estimator_parameters(bad):
         load_scenario('anywhere.yaml', (bad,))
 
 
-@pytest.mark.parametrize('over', [('estimator.enabled=true',), ('current.speed=0.15',),
-                                  ('current.x=0.1', 'current.rotation_rate=6')])
-def test_continuous_loop_refuses_what_it_does_not_run(over):
+@pytest.mark.parametrize('over', [('current.speed=0.15', 'current.direction_deg=20'),
+                                  ('current.speed=0.3',),
+                                  ('current.speed=0.1', 'current.rotation_rate=30')],
+                         ids=['docks', 'declines', 'turning'])
+def test_batch_kernel_matches_simulate(over):
     """
-    The continuous loop and the batch kernel do not run the estimator or a tide yet.
+    The numba kernel runs the estimator, the laws and the decline as simulate() does.
 
-    simulate() in continuous mode and simulate_batch refuse with a one-line error
-    naming ZOH mode, rather than silently run without (broken on purpose once: the
-    check_wired call removed from simulate(): the run went ahead and this failed).
+    Both are core.loop.run (continuous mode), compiled or not: the same stage, the same
+    events, the same final state to 1e-9 (compiled libm calls differ in the last bit).
+    Broken on purpose once: loop.run not writing t_decline/min_range_declined (the
+    declining case failed).
     """
     from auv_docking.core.batch import simulate_batch
-    from auv_docking.core.params import ParameterError
-    s = load_scenario('anywhere.yaml', over)
-    with pytest.raises(ParameterError, match='ZOH mode'):
-        simulate(s)
-    with pytest.raises(ParameterError, match='ZOH mode'):
-        simulate_batch(s, np.zeros((1, 6)), [0])
+    s = load_scenario('anywhere.yaml', ('estimator.enabled=true', 'sim.t_max=400') + over)
+    i = s.initial
+    x0 = np.array([[i.x, i.y, math.radians(i.yaw_deg), i.u, i.v, i.w]])
+    b = simulate_batch(s, x0, [0])
+    r = simulate(s)
+    assert b['stage'][0] == STAGE_CODE[r.final_stage]
+    assert np.allclose(b['final'][0], r.log[-1, 1:7], rtol=0, atol=1e-9)
+    assert b['t_end'][0] == pytest.approx(r.log[-1, 0], abs=1e-9)
+    if r.docked:
+        assert b['t_dock'][0] == pytest.approx(r.t_dock, abs=1e-9)
+        assert math.isnan(b['t_decline'][0])
+    else:
+        declined = r.col('stage') == STAGE_CODE[Stage.DECLINED]
+        assert b['t_decline'][0] == r.col('t')[declined][0]
+        assert b['min_range_declined'][0] > s.supervisor.switch_range
 
 
 def test_paper_results_bit_for_bit():

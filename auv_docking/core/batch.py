@@ -71,7 +71,6 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     supervisor.STAGE_CODE), 'final' (N x 6 plant state at the stop or t_max) and 'traj'
     (N x n x 2 positions every rec_every steps, NaN after the end).
     """
-    loop.check_wired(s)
     x0s = np.ascontiguousarray(x0s, dtype=float)
     n = x0s.shape[0]
     n_rec = int(math.ceil(s.sim.t_max / s.sim.dt / rec_every)) + 2

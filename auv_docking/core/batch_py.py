@@ -15,7 +15,8 @@ import numpy as np
 
 from .params import Scenario
 from .simulate import COL, simulate
-from .supervisor import crosses, EVENTS, HOMING, STAGE_CODE
+from .supervisor import crosses, DECLINED, EVENTS, HOMING, STAGE_CODE
+from .usbl import dock_position
 
 
 def needs_python_engine(s: Scenario) -> bool:
@@ -46,8 +47,13 @@ def run_one(args):
     homing = np.nonzero(stage == HOMING)[0]
     t_handover = log[homing[-1] + 1, COL['t']] if len(homing) and homing[-1] + 1 < len(log) \
         else None
+    dec = np.nonzero(stage == DECLINED)[0]
+    dock = dock_position(s.station)
+    r_decl = float(np.min(np.hypot(x[dec] - dock[0], y[dec] - dock[1]))) if len(dec) \
+        else math.nan
     ev = [t_handover, r.t_switch, r.t_dock, log[-1, COL['t']], STAGE_CODE[r.final_stage],
-          n_cross, stage[k] if k >= 0 else math.nan]
+          n_cross, stage[k] if k >= 0 else math.nan,
+          log[dec[0], COL['t']] if len(dec) else math.nan, r_decl]
     ev = [math.nan if v is None else float(v) for v in ev]
     step = max(1, int(round(rec_every * s.sim.dt * s.sim.control_rate_hz))) \
         if not s.sim.continuous else rec_every

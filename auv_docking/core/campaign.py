@@ -19,8 +19,8 @@ from .simulate import final_errors
 from .usbl import dock_position
 
 # Outcome codes of a run.
-DOCKED, NEVER_SWITCHED, NOT_DOCKED, FAULT = 0, 1, 2, 3
-OUTCOMES = ('docked', 'never_switched', 'switched_not_docked', 'fault')
+DOCKED, NEVER_SWITCHED, NOT_DOCKED, FAULT, DECLINED = 0, 1, 2, 3, 4
+OUTCOMES = ('docked', 'never_switched', 'switched_not_docked', 'fault', 'declined')
 PERCENTILES = (5, 25, 50, 75, 95)
 N_TRAJ = 8  # trajectories kept per outcome: the campaign figure draws at most 8
 
@@ -88,6 +88,7 @@ def classify(res: dict) -> np.ndarray:
     out = np.full(res['stage'].shape, NEVER_SWITCHED)
     out[np.isfinite(res['t_switch'])] = NOT_DOCKED
     out[res['stage'] == sup.DOCKED] = DOCKED
+    out[res['stage'] == sup.DECLINED] = DECLINED  # ended declined (core.current): held off
     fault = (res['stage'] == sup.FAULT) | ~np.all(np.isfinite(res['final']), axis=1)
     out[fault] = FAULT
     return out
@@ -206,8 +207,15 @@ def _stats(x: np.ndarray) -> dict:
             'max': float(np.max(x))}
 
 
-def summarize(c: Campaign) -> dict:
-    """Return the campaign statistics (the keys of `docking_montecarlo --json`)."""
+def summarize(c: Campaign, estimator: bool = False) -> dict:
+    """
+    Return the campaign statistics (the keys of `docking_montecarlo --json`).
+
+    With the current estimator on (estimator=True) `failures` gains `declined` (runs
+    that ended declined) and `declined` gives the runs that ever declined and the
+    smallest true range to the dock while declined [m]; without it the keys are as
+    before, so that `docking_montecarlo --config paper.yaml` prints what it did.
+    """
     runs = int(c.outcome.size)
     ok = c.outcome == DOCKED
     docked = int(ok.sum())
@@ -216,11 +224,12 @@ def summarize(c: Campaign) -> dict:
            for q in PERCENTILES}
     crossing = c.results['crossings'] > 0
     homed = np.isfinite(c.results['t_handover'])
-    return {
+    out = {
         'runs': runs, 'docked': docked, 'success_rate': docked / runs,
         't_dock_median': pct['p50'], 't_dock_percentiles': pct,
         'failures': {name: int((c.outcome == i).sum())
-                     for i, name in enumerate(OUTCOMES) if i != DOCKED},
+                     for i, name in enumerate(OUTCOMES)
+                     if i != DOCKED and (estimator or i != DECLINED)},
         'final_docked': {'l_y_abs_m': _stats(np.abs(c.l_y[ok])),
                          'alpha_1_abs_deg': _stats(np.degrees(np.abs(c.alpha_1[ok])))},
         'crossings': {'runs': int(crossing.sum()),
@@ -229,3 +238,9 @@ def summarize(c: Campaign) -> dict:
                       'runs_first_in_stage2': int((c.results['crossing_stage'] == 2).sum())},
         'handed_over': int(homed.sum()),
     }
+    if estimator and 't_decline' in c.results:  # (not in records of older campaigns)
+        ever = np.isfinite(c.results['t_decline'])
+        r = c.results['min_range_declined'][ever]
+        out['declined'] = {'runs_ever': int(ever.sum()),
+                           'min_range_m': float(r.min()) if r.size else None}
+    return out

@@ -149,21 +149,20 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
         return cs
     c = current_estimate(cs)
     v_lim = cur.authority_limit(s.vehicle, s.actuation)
-    was = stage == Stage.DECLINED
-    committed = not was and range_to_dock(m.t_l, m.t_r) < (
-        s.supervisor.switch_range + s.estimator.hold_margin)
-    now = cur.decide(was, c[0], t - cs.cur[9], committed, s.estimator, v_lim)
-    if now and not was:
-        hold = cur.hold_point(m.t_l, m.t_r, s.supervisor.switch_range
-                              + s.estimator.hold_margin)
+    code = sup.STAGE_CODE[stage]
+    left = sup.STAGE_CODE[cs.declined_from] if cs.declined_from is not None else code
+    new, left, hold = cur.decline_update(
+        code, left, cs.hold, c[0], t - cs.cur[9], range_to_dock(m.t_l, m.t_r), m.t_l, m.t_r,
+        s.supervisor.switch_range, s.estimator, v_lim)
+    if new == code:
+        return cs
+    if new == sup.DECLINED:
         why = (f'{cur.REASON}: cross-track current {abs(c[0]):.3f} m/s >= '
                f'{s.estimator.decline_ratio} x authority limit {v_lim:.3f} m/s')
         return replace(cs, sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold)
-    if was and not now:
-        why = (f'resumed: cross-track current {abs(c[0]):.3f} m/s <= '
-               f'{s.estimator.resume_ratio} x authority limit {v_lim:.3f} m/s')
-        return replace(cs, sup=sup.resume(cs.sup, cs.declined_from, t, why))
-    return cs
+    why = (f'resumed: cross-track current {abs(c[0]):.3f} m/s <= '
+           f'{s.estimator.resume_ratio} x authority limit {v_lim:.3f} m/s')
+    return replace(cs, sup=sup.resume(cs.sup, cs.declined_from, t, why))
 
 
 def engage_stage2(cs: ControllerState, m: Measurement, t: float, s: Scenario):

@@ -65,7 +65,8 @@ import math
 
 from .jit import jitable
 from .stage1 import Stage1Terms
-from .stage2 import alpha_1, distances, Stage2Terms
+from .stage2 import stage2_law_c  # noqa: F401 (its home is stage 2; named here too)
+from .supervisor import DECLINED
 
 REASON = 'current_exceeds_authority'
 SUBSTEP = 0.02  # [s] longest RK4 substep of the discrete estimator
@@ -74,10 +75,13 @@ SUBSTEP = 0.02  # [s] longest RK4 substep of the discrete estimator
 @jitable
 def current_at(c, t: float):
     """Return the plant's world current (x, y) [m/s] at time t [s] (params.Current)."""
+    if c.rotation_rate == 0.0 and c.strength_amplitude == 0.0:
+        if c.speed == 0.0:  # x + 0 cos(.) is x: no trigonometry in the hot path
+            return c.x, c.y
+        return (c.x + c.speed * math.cos(math.radians(c.direction_deg)),
+                c.y + c.speed * math.sin(math.radians(c.direction_deg)))
     x = c.x + c.speed * math.cos(math.radians(c.direction_deg))
     y = c.y + c.speed * math.sin(math.radians(c.direction_deg))
-    if c.rotation_rate == 0.0 and c.strength_amplitude == 0.0:
-        return x, y
     a = math.radians(c.rotation_rate) / 60.0 * t
     k = 1.0 + c.strength_amplitude * math.sin(2.0 * math.pi * t / c.strength_period)
     ca, sa = math.cos(a), math.sin(a)
@@ -141,7 +145,7 @@ def rates(o, u: float, v: float, w: float, tau, b: float, veh, e):
     ex, ey = u - o[0], v - o[1]
     k = e.velocity_gain
     cb, sb = math.cos(b), math.sin(b)
-    # c_hat_s_dot = k_c R(b)^T e
+    # adaptive bias estimation (Fossen 2011, ch. 11): c_hat_s_dot = k_c R(b)^T e
     return (ur_dot + w * cby + k * ex, vr_dot - w * cbx + k * ey,
             e.current_gain * (cb * ex + sb * ey), e.current_gain * (-sb * ex + cb * ey))
 
@@ -238,46 +242,6 @@ def stage1_law_c(t_l, t_r, u: float, v: float, w: float, cb, g, veh) -> Stage1Te
 
 
 @jitable
-def stage2_law_c(t_l, t_r, u: float, v: float, w: float, cb, psi_hat_v, psi_hat_w, l_d,
-                 g, veh) -> Stage2Terms:
-    """
-    Return the stage-2 terms, eqs. (29)-(32), with the current c_b (body) compensated.
-
-    u, v: over-ground body velocity [m/s]; damping cancellation and the regressor of
-    (31) on nu_r = nu - c_b, plus -M S(w) c_b (the current's turn in the body frame).
-    """
-    l_x, l_y = distances(t_l, t_r)
-    a1 = alpha_1(t_l, t_r)
-    c, s = math.cos(a1), math.sin(a1)
-    l_xd, l_xd_dot, l_xd_ddot = l_d
-    z6 = (l_x - l_xd, l_y)
-    z7 = a1
-    ax, ay = l_xd_dot - g.K5 * z6[0], -g.K5 * z6[1]
-    v_d2 = (-(c * ax - s * ay), -(s * ax + c * ay))
-    omega_d2 = g.K6 * z7
-    z6_dot = (-(c * u + s * v) - l_xd_dot, -(-s * u + c * v))
-    bx, by = l_xd_ddot - g.K5 * z6_dot[0], -g.K5 * z6_dot[1]
-    v_d2_dot = (w * v_d2[1] - (c * bx - s * by), -w * v_d2[0] - (s * bx + c * by))
-    omega_d2_dot = -g.K6 * w
-    z8 = (u - v_d2[0], v - v_d2[1])
-    z9 = w - omega_d2
-    ur, vr = u - cb[0], v - cb[1]
-    rz6 = (c * z6[0] - s * z6[1], s * z6[0] + c * z6[1])
-    tau_u = (-w * veh.M_v * vr + psi_hat_v[0] * ur + psi_hat_v[1] * abs(ur) * ur
-             - veh.M_u * w * cb[1] + veh.M_u * (v_d2_dot[0] + rz6[0] - g.K7 * z8[0]))
-    tau_v = (w * veh.M_u * ur + psi_hat_v[2] * vr + psi_hat_v[3] * abs(vr) * vr
-             + veh.M_v * w * cb[0] + veh.M_v * (v_d2_dot[1] + rz6[1] - g.K7 * z8[1]))
-    tau_w = (psi_hat_w[0] * w + psi_hat_w[1] * abs(w) * w
-             + veh.J * (omega_d2_dot + z7 - g.K8 * z9))
-    ex, ey = g.adaptation_gain * z8[0] / veh.M_u, g.adaptation_gain * z8[1] / veh.M_v
-    ez = g.adaptation_gain * z9 / veh.J
-    psi_v_dot = (-ur * ex, -abs(ur) * ur * ex, -vr * ey, -abs(vr) * vr * ey)
-    psi_w_dot = (-w * ez, -abs(w) * w * ez)
-    return Stage2Terms(l_x, l_y, a1, z6, z7, z8, z9, v_d2, omega_d2, v_d2_dot, omega_d2_dot,
-                       tau_u, tau_v, tau_w, psi_v_dot, psi_w_dot)
-
-
-@jitable
 def decide(declined: bool, cross: float, t_run: float, committed: bool, e,
            v_lim: float) -> bool:
     """
@@ -297,6 +261,28 @@ def decide(declined: bool, cross: float, t_run: float, committed: bool, e,
             return False
         return abs(cross) >= e.decline_ratio * v_lim
     return abs(cross) > e.resume_ratio * v_lim
+
+
+@jitable
+def decline_update(code: int, left: int, hold, cross: float, t_run: float, rng: float,
+                   t_l, t_r, switch_range: float, e, v_lim: float):
+    """
+    Return (stage code, the code a decline left, hold point) after the decline decision.
+
+    code: homing, stage 1 or declined (supervisor codes); cross [m/s]: the estimate's
+    cross-track component; rng [m]: the measured range of the fixes t_l, t_r. Committed
+    within switch_range + hold_margin (`decide`); on a decline the hold point is taken
+    there (`hold_point`); a resume returns to the stage the decline left. The one home
+    of the decision for the discrete controller and the continuous loop.
+    """
+    was = code == DECLINED
+    r_hold = switch_range + e.hold_margin
+    now = decide(was, cross, t_run, not was and rng < r_hold, e, v_lim)
+    if now and not was:
+        return DECLINED, code, hold_point(t_l, t_r, r_hold)
+    if was and not now:
+        return left, left, hold
+    return code, left, hold
 
 
 @jitable

@@ -18,23 +18,32 @@ Augmented state X (NX numbers), with the offset of each part:
     L_X_BAR  homing's low-passed l_x [m] (core.approach)           1
     L_Y_BAR  homing's low-passed |l_y| [m]                         1
     OBS      station observer c_x, c_y [m], b [rad] (core.observer) 3
-A part that is off (no filter, no observer, not homing) keeps its value.
+    CUR      current estimator u_hat, v_hat [m/s], c_sx, c_sy [m/s]  4
+             (core.current: predicted over-ground velocity, station-frame current)
+A part that is off (no filter, no observer, no estimator, not homing) keeps its value.
+
+With estimator.enabled the laws are core.current's compensated ones on the estimate
+(as controller.law_current in ZOH mode), and the decline decision
+(current.decline_update) is taken on step bounds, as the homing hand-over; declined,
+the vehicle holds its hold point (stage-2 law on a virtual station) until it resumes.
 """
 
 import math
 
 from .actuation import applied, filter_rate
-from .approach import homing_law, l_bar_rates
+from .approach import homing_law, l_bar_rates, virtual_fixes
+from .current import (authority_limit, bearing, current_at, decline_update, hold_fixes,
+                      rates as current_rates, stage1_law_c, stage2_law_c, to_body)
 from .jit import buffer, is_choice, jitable
 from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
 from .stage1 import alpha_1, stage1_law
 from .stage2 import distances, profile_at, profile_duration, stage2_law
-from .supervisor import crosses, DOCKED, FAULT, HOMING, homing_step, STAGE1, STAGE2, switch, \
-    threshold
+from .supervisor import crosses, DECLINED, DOCKED, FAULT, HOMING, homing_step, STAGE1, \
+    STAGE2, switch, threshold
 from .usbl import baseline, dock_position, measure, noise_row, range_to_dock
 from .vehicle import dynamics, rk4
 
-PLANT, PSI_V, PSI_W, FILTER, L_X_BAR, L_Y_BAR, OBS, NX = 0, 6, 10, 12, 15, 16, 17, 20
+PLANT, PSI_V, PSI_W, FILTER, L_X_BAR, L_Y_BAR, OBS, CUR, NX = 0, 6, 10, 12, 15, 16, 17, 20, 24
 EVENT_TOL = 1e-5  # [s] event location tolerance
 NAN = math.nan
 
@@ -49,9 +58,9 @@ C_TERMS = COL['z1']  # the 12 law terms z1 .. l_xd of `deriv`, NaN where not def
 
 
 @jitable(inline='always')
-def sense(X, s, nz):
-    """Return (what the laws see, the raw measurement) at X with noise row nz."""
-    m = measure(X, s, nz)
+def sense(X, s, nz, t: float):
+    """Return (what the laws see, the raw measurement) at X, time t [s], noise row nz."""
+    m = measure(X, s, nz, t)
     if not observer_on(s.usbl):
         return m, m
     return estimate((X[OBS], X[OBS + 1], X[OBS + 2]), m, s.usbl, baseline(s.station)), m
@@ -77,17 +86,40 @@ def deriv(X, t: float, p, s, out):
     """
     Write X_dot into out; return (tau_cmd, tau, measurement, law terms) (`rk4`'s f).
 
-    p = (stage code, homing side, stage-2 profile (l0, t0, T), noise row): held over
-    the step. The terms are z1, z2, z3, z4, z6, z7, z8, z9, l_xd (12 numbers, NaN
-    where the stage has none).
+    p = (stage code, homing side, stage-2 profile (l0, t0, T), noise row, hold point):
+    held over the step. The terms are z1, z2, z3, z4, z6, z7, z8, z9, l_xd (12 numbers,
+    NaN where the stage has none).
     """
-    stage, side, prof, nz = p
-    m, m_raw = sense(X, s, nz)
+    stage, side, prof, nz, hold = p
+    m, m_raw = sense(X, s, nz, t)
     for i in range(NX):
         out[i] = 0.0
     if observer_on(s.usbl):
         out[OBS], out[OBS + 1], out[OBS + 2] = observer_rates(
             (X[OBS], X[OBS + 1], X[OBS + 2]), m_raw, t, s.usbl)
+    est = s.estimator.enabled
+    if est:
+        tau_cmd, z = _law_current(X, t, p, m, s, out)
+    else:
+        tau_cmd, z = _law(X, t, p, m, s, out)
+    filtering = stage == STAGE2 and s.actuation.filter_cutoff > 0.0
+    y = (X[FILTER], X[FILTER + 1], X[FILTER + 2])
+    tau = applied(tau_cmd, y, filtering, s.actuation)
+    out[0], out[1], out[2], out[3], out[4], out[5] = dynamics(
+        X, tau, s.vehicle, current_at(s.current, t))
+    if filtering:
+        out[FILTER], out[FILTER + 1], out[FILTER + 2] = filter_rate(tau_cmd, y, s.actuation)
+    if est:  # the estimator sees the raw DVL velocity and the applied wrench
+        out[CUR], out[CUR + 1], out[CUR + 2], out[CUR + 3] = current_rates(
+            (X[CUR], X[CUR + 1], X[CUR + 2], X[CUR + 3]), m.u, m.v, m.w, tau,
+            bearing(m.t_l, m.t_r), s.vehicle, s.estimator)
+    return tau_cmd, tau, m, z
+
+
+@jitable(inline='always')
+def _law(X, t: float, p, m, s, out):
+    """Return (tau_cmd, law terms) of the paper's laws; write the estimates' rates."""
+    stage, side, prof = p[0], p[1], p[2]
     tau_cmd = (0.0, 0.0, 0.0)
     z = (NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
     if stage == STAGE1:
@@ -106,28 +138,60 @@ def deriv(X, t: float, p, s, out):
         out[PSI_V], out[PSI_V + 1], out[PSI_V + 2], out[PSI_V + 3] = b.psi_hat_v_dot
         out[PSI_W], out[PSI_W + 1] = b.psi_hat_w_dot
         z = (NAN, NAN, NAN, NAN, NAN, b.z6[0], b.z6[1], b.z7, b.z8[0], b.z8[1], b.z9, l_d[0])
-    filtering = stage == STAGE2 and s.actuation.filter_cutoff > 0.0
-    y = (X[FILTER], X[FILTER + 1], X[FILTER + 2])
-    tau = applied(tau_cmd, y, filtering, s.actuation)
-    out[0], out[1], out[2], out[3], out[4], out[5] = dynamics(
-        X, tau, s.vehicle, (s.current.x, s.current.y))
-    if filtering:
-        out[FILTER], out[FILTER + 1], out[FILTER + 2] = filter_rate(tau_cmd, y, s.actuation)
-    return tau_cmd, tau, m, z
+    return tau_cmd, z
+
+
+@jitable(inline='always')
+def _law_current(X, t: float, p, m, s, out):
+    """
+    Return (tau_cmd, law terms) with the current estimate counteracted (core.current).
+
+    As controller.law_current: the laws see the estimator's over-ground velocity with
+    estimator.filter_velocity, and the current in the body frame of the fixes.
+    """
+    stage, side, prof, hold = p[0], p[1], p[2], p[4]
+    cb = to_body((X[CUR + 2], X[CUR + 3]), bearing(m.t_l, m.t_r))
+    u, v = m.u, m.v
+    if s.estimator.filter_velocity:
+        u, v = X[CUR], X[CUR + 1]
+    tau_cmd = (0.0, 0.0, 0.0)
+    z = (NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
+    if stage == STAGE1 or stage == HOMING:
+        t_l, t_r = m.t_l, m.t_r
+        if stage == HOMING:
+            t_l, t_r = virtual_fixes(m.t_l, m.t_r, side, s.approach.lateral_offset)
+            out[L_X_BAR], out[L_Y_BAR] = l_bar_rates(m.t_l, m.t_r, X[L_X_BAR], X[L_Y_BAR],
+                                                     s.approach)
+        a = stage1_law_c(t_l, t_r, u, v, m.w, cb, s.stage1, s.vehicle)
+        tau_cmd, z = (a.tau_u, 0.0, a.tau_w), _stage1_terms(a)
+    elif stage == STAGE2:
+        l_d = profile_at(prof[0], prof[1], prof[2], t)
+        b = stage2_law_c(m.t_l, m.t_r, u, v, m.w, cb, X[PSI_V:PSI_V + 4],
+                         X[PSI_W:PSI_W + 2], l_d, s.stage2, s.vehicle)
+        tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
+        out[PSI_V], out[PSI_V + 1], out[PSI_V + 2], out[PSI_V + 3] = b.psi_hat_v_dot
+        out[PSI_W], out[PSI_W + 1] = b.psi_hat_w_dot
+        z = (NAN, NAN, NAN, NAN, NAN, b.z6[0], b.z6[1], b.z7, b.z8[0], b.z8[1], b.z9, l_d[0])
+    elif stage == DECLINED:  # hold the hold point, bow into the current (no adaptation)
+        vl, vr = hold_fixes(m.t_l, m.t_r, hold, cb)
+        b = stage2_law_c(vl, vr, u, v, m.w, cb, X[PSI_V:PSI_V + 4], X[PSI_W:PSI_W + 2],
+                         (0.0, 0.0, 0.0), s.stage2, s.vehicle)
+        tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
+    return tau_cmd, z
 
 
 @jitable
 def locate(X, t: float, h: float, p, s, k1, thr: float, w):
     """Return (h*, X(t + h*)) where the range crosses thr [m] inside the step of h [s]."""
-    a, fa = 0.0, range_of(X, sense(X, s, p[3])[0], s) - thr
+    a, fa = 0.0, range_of(X, sense(X, s, p[3], t)[0], s) - thr
     b = h
     Xb = rk4(deriv, X, t, b, p, s, k1, w, buffer(NX))
-    fb = range_of(Xb, sense(Xb, s, p[3])[0], s) - thr
+    fb = range_of(Xb, sense(Xb, s, p[3], t + b)[0], s) - thr
     for _ in range(60):
         c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
         Xc = rk4(deriv, X, t, c, p, s, k1, w, buffer(NX))
-        fc = range_of(Xc, sense(Xc, s, p[3])[0], s) - thr
+        fc = range_of(Xc, sense(Xc, s, p[3], t + c)[0], s) - thr
         if fc > 0.0:
             a, fa = c, fc
         else:
@@ -137,29 +201,9 @@ def locate(X, t: float, h: float, p, s, k1, thr: float, w):
     return b, Xb
 
 
-def check_wired(s) -> None:
-    """
-    Raise ParameterError for what this loop does not run yet (issue #12).
-
-    The current estimator and a time-varying or speed/direction current run in ZOH mode
-    (sim.continuous false: core.controller, what the node runs) and in the plant node,
-    not here yet: refused rather than silently ignored.
-    """
-    from .params import ParameterError
-    c = s.current
-    if s.estimator.enabled:
-        raise ParameterError('estimator.enabled: the current estimator runs in ZOH mode only '
-                             '(sim.continuous=false) and on the nodes; the continuous loop '
-                             'and campaigns do not run it yet')
-    if c.speed != 0.0 or c.rotation_rate != 0.0 or c.strength_amplitude != 0.0:
-        raise ParameterError('current.speed, rotation_rate, strength_amplitude: ZOH mode '
-                             '(sim.continuous=false) and the plant node only; the continuous '
-                             'loop and campaigns take current.x/y')
-
-
 @jitable(inline='always')
-def record(row, t: float, X, tau_cmd, tau, stage: int, rng: float, m, z):
-    """Write one history row (columns COLS) of the step at t [s]."""
+def record(row, t: float, X, tau_cmd, tau, stage: int, rng: float, m, z, est: bool):
+    """Write one history row (columns COLS) of the step at t [s] (est: estimator on)."""
     row[0] = t
     for i in range(6):
         row[1 + i] = X[i]
@@ -172,6 +216,8 @@ def record(row, t: float, X, tau_cmd, tau, stage: int, rng: float, m, z):
         row[C_TERMS + i] = z[i]
     for i in range(6):
         row[C_TERMS + 12 + i] = X[PSI_V + i]
+    if est:
+        row[C_TERMS + 18], row[C_TERMS + 19] = X[CUR + 2], X[CUR + 3]
 
 
 @jitable
@@ -188,7 +234,18 @@ def initial_state(x0, s, nz):
     m0 = measure(X, s, nz)
     X[L_Y_BAR] = abs(distances(m0.t_l, m0.t_r)[1])  # l_y_bar(0): the first fix
     X[OBS], X[OBS + 1], X[OBS + 2] = from_fixes(m0.t_l, m0.t_r)
+    X[CUR], X[CUR + 1] = m0.u, m0.v  # current.initial: the measured velocity, no current
     return X
+
+
+@jitable(inline='always')
+def decline_check(X, t: float, stage: int, left: int, hold, nz, s, v_lim: float):
+    """Return (stage, the stage a decline left, hold point) on a step bound (estimator on)."""
+    if stage != HOMING and stage != STAGE1 and stage != DECLINED:
+        return stage, left, hold
+    m = sense(X, s, nz, t)[0]
+    return decline_update(stage, left, hold, X[CUR + 2], t, range_to_dock(m.t_l, m.t_r),
+                          m.t_l, m.t_r, s.supervisor.switch_range, s.estimator, v_lim)
 
 
 @jitable
@@ -205,8 +262,11 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
     stage = HOMING if is_choice(s.approach.mode, 'anywhere') else STAGE1
     side, prof = 0.0, (0.0, 0.0, 1.0)
     t_hand, t_switch, t_dock = NAN, NAN, NAN
+    est, v_lim = s.estimator.enabled, authority_limit(s.vehicle, s.actuation)
+    left, hold, t_decl, r_decl = stage, (0.0, 0.0), NAN, NAN
+    dock = dock_position(s.station)
     t, tau_last = 0.0, (0.0, 0.0, 0.0)
-    have_prev, Xp, tp, hp, pp = False, X, 0.0, 0.0, (stage, side, prof, table[0])
+    have_prev, Xp, tp, hp, pp = False, X, 0.0, 0.0, (stage, side, prof, table[0], hold)
     p_last = (X[0], X[1])
     crossings, k, j = 0, 0, 0
     work = (buffer(NX), buffer(NX), buffer(NX), buffer(NX))
@@ -214,22 +274,30 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
     k1p = kbuf[1]
     while True:
         nz = noise_row(table, t, rate)
+        if est:  # decline / resume on step bounds (core.current)
+            stage, left, hold = decline_check(X, t, stage, left, hold, nz, s, v_lim)
+            if stage == DECLINED:
+                if math.isnan(t_decl):
+                    t_decl = t
+                r_d = math.hypot(X[0] - dock[0], X[1] - dock[1])
+                if not r_d >= r_decl:  # also when r_decl is still NaN
+                    r_decl = r_d
         if stage == HOMING:
-            m = sense(X, s, nz)[0]
+            m = sense(X, s, nz, t)[0]
             settling = t < s.approach.side_settle
             side, due = homing_step(side, settling, m.t_l, m.t_r, X[L_X_BAR], X[L_Y_BAR],
                                     s.approach)
             if due:
                 stage, t_hand = STAGE1, t
-        p = (stage, side, prof, nz)
+        p = (stage, side, prof, nz, hold)
         k1 = kbuf[nb]  # kbuf[1 - nb] holds k1p
         tau_cmd, tau, m, z = deriv(X, t, p, s, k1)
         rng = range_of(X, m, s)
         thr = threshold(stage, s.supervisor)
-        if have_prev and rng <= thr and stage != HOMING:
+        if have_prev and rng <= thr and (stage == STAGE1 or stage == STAGE2):
             h_e, X = locate(Xp, tp, hp, pp, s, k1p, thr, work)
             t = tp + h_e
-            m_e = sense(X, s, pp[3])[0]
+            m_e = sense(X, s, pp[3], t)[0]
             stage = switch(stage, thr, s.supervisor)
             if stage == STAGE2:
                 t_switch = t
@@ -245,7 +313,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
             if not math.isfinite(X[i]):
                 stage = FAULT
         if k < log.shape[0]:
-            record(log[k], t, X, tau_cmd, tau, stage, rng, m, z)
+            record(log[k], t, X, tau_cmd, tau, stage, rng, m, z, est)
         p_new = (X[0], X[1])
         if crosses(p_last, p_new, s.station):
             crossings += 1
@@ -267,6 +335,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
         traj[j, 0], traj[j, 1] = X[0], X[1]
     events[0], events[1], events[2], events[3] = t_hand, t_switch, t_dock, t
     events[4], events[5] = stage, crossings
+    events[7], events[8] = t_decl, r_decl
     for i in range(6):
         final[i] = X[i]
     return k

@@ -112,7 +112,6 @@ def simulate(s: Scenario) -> Result:
 
 def _run_continuous(s: Scenario):
     """Continuous mode: core.loop.run as Python; returns (log, events, t_end)."""
-    loop.check_wired(s)
     table = noise_table(s.noise, s.sim.t_max)
     log = _new_log(int(math.ceil(s.sim.t_max / s.sim.dt)) + 4)
     events = np.full(len(EVENTS), NAN)

@@ -95,14 +95,30 @@ def distances(t_l, t_r):
     return l_x, l_y
 
 
-@jitable
-def stage2_law(t_l, t_r, u: float, v: float, w: float, psi_hat_v, psi_hat_w, l_d,
-               g: Stage2, veh: Vehicle) -> Stage2Terms:
-    """
-    Return the stage-2 commands (29)-(30) and estimate rates (31)-(32).
+class Stage2Refs(NamedTuple):
+    """The stage-2 references and errors (module docstring), before the commands."""
 
-    psi_hat_v = [D_u, D_u|u|, D_v, D_v|v|] and psi_hat_w = [D_w, D_w|w|] estimates;
-    l_d = (l_xd, l_xd_dot, l_xd_ddot) from the profile.
+    v_d2: tuple  # [m/s] desired velocity
+    v_d2_dot: tuple  # [m/s^2]
+    omega_d2: float  # [rad/s] desired turn rate
+    omega_d2_dot: float  # [rad/s^2]
+    z6: tuple  # [m] l - l_d
+    rz6: tuple  # [m] R_a^T z6
+    z7: float  # [rad] alpha_1
+    z8: tuple  # [m/s] v - v_d2
+    z9: float  # [rad/s] w - omega_d2
+    l_x: float  # [m] Sec. 3.2
+    l_y: float  # [m]
+    alpha_1: float  # [rad]
+
+
+@jitable(inline='always')
+def references(t_l, t_r, u: float, v: float, w: float, l_d, g: Stage2) -> Stage2Refs:
+    """
+    Return z6, z7, v_d2, omega_d2, their derivatives, z8, z9 and R_a^T z6 (Sec. 3.2).
+
+    u, v [m/s], w [rad/s]: the body velocity the law sees (over ground); l_d = (l_xd,
+    l_xd_dot, l_xd_ddot). Shared by eqs. (29)-(32) and core.current's compensated law.
     """
     l_x, l_y = distances(t_l, t_r)
     a1 = alpha_1(t_l, t_r)
@@ -119,22 +135,54 @@ def stage2_law(t_l, t_r, u: float, v: float, w: float, psi_hat_v, psi_hat_w, l_d
     omega_d2_dot = -g.K6 * w
     z8 = (u - v_d2[0], v - v_d2[1])
     z9 = w - omega_d2
-    # eq. (29): S(w) M v + phi_v^T psi_hat_v + M [v_d2_dot + R_a^T z6 - K7 z8]
     rz6 = (c * z6[0] - s * z6[1], s * z6[0] + c * z6[1])
-    tau_u = (-w * veh.M_v * v + psi_hat_v[0] * u + psi_hat_v[1] * abs(u) * u
-             + veh.M_u * (v_d2_dot[0] + rz6[0] - g.K7 * z8[0]))
-    tau_v = (w * veh.M_u * u + psi_hat_v[2] * v + psi_hat_v[3] * abs(v) * v
-             + veh.M_v * (v_d2_dot[1] + rz6[1] - g.K7 * z8[1]))
+    return Stage2Refs(v_d2, v_d2_dot, omega_d2, omega_d2_dot, z6, rz6, z7, z8, z9, l_x, l_y,
+                      a1)
+
+
+@jitable
+def stage2_law(t_l, t_r, u: float, v: float, w: float, psi_hat_v, psi_hat_w, l_d,
+               g: Stage2, veh: Vehicle) -> Stage2Terms:
+    """
+    Return the stage-2 commands (29)-(30) and estimate rates (31)-(32).
+
+    psi_hat_v = [D_u, D_u|u|, D_v, D_v|v|] and psi_hat_w = [D_w, D_w|w|] estimates;
+    l_d = (l_xd, l_xd_dot, l_xd_ddot) from the profile. The paper's law is
+    `stage2_law_c` in still water (c_b = 0: nu_r = nu, the current terms vanish; the
+    same floats, since x - 0 = x and x + 0 * y = x).
+    """
+    return stage2_law_c(t_l, t_r, u, v, w, (0.0, 0.0), psi_hat_v, psi_hat_w, l_d, g, veh)
+
+
+@jitable
+def stage2_law_c(t_l, t_r, u: float, v: float, w: float, cb, psi_hat_v, psi_hat_w, l_d,
+                 g: Stage2, veh: Vehicle) -> Stage2Terms:
+    """
+    Return the stage-2 terms, eqs. (29)-(32), with the current c_b (body) compensated.
+
+    u, v: over-ground body velocity [m/s]; cb: the current in the body frame [m/s]
+    (core.current); damping cancellation and the regressor of (31) on
+    nu_r = nu - c_b, plus -M S(w) c_b (the current's turn in the body frame).
+    """
+    r = references(t_l, t_r, u, v, w, l_d, g)
+    z8, z9, v_d2_dot, rz6 = r.z8, r.z9, r.v_d2_dot, r.rz6
+    ur, vr = u - cb[0], v - cb[1]
+    # eq. (29) on nu_r: S(w) M nu_r - M S(w) c_b + phi_v^T psi_hat_v
+    #                   + M [v_d2_dot + R_a^T z6 - K7 z8]
+    tau_u = (-w * veh.M_v * vr + psi_hat_v[0] * ur + psi_hat_v[1] * abs(ur) * ur
+             - veh.M_u * w * cb[1] + veh.M_u * (v_d2_dot[0] + rz6[0] - g.K7 * z8[0]))
+    tau_v = (w * veh.M_u * ur + psi_hat_v[2] * vr + psi_hat_v[3] * abs(vr) * vr
+             + veh.M_v * w * cb[0] + veh.M_v * (v_d2_dot[1] + rz6[1] - g.K7 * z8[1]))
     # eq. (30)
     tau_w = (psi_hat_w[0] * w + psi_hat_w[1] * abs(w) * w
-             + veh.J * (omega_d2_dot + z7 - g.K8 * z9))
-    # eqs. (31)-(32) with adaptation gain gamma (1 = paper)
+             + veh.J * (r.omega_d2_dot + r.z7 - g.K8 * z9))
+    # eqs. (31)-(32) with adaptation gain gamma (1 = paper), regressor phi_v(nu_r)
     ex, ey = g.adaptation_gain * z8[0] / veh.M_u, g.adaptation_gain * z8[1] / veh.M_v
     ez = g.adaptation_gain * z9 / veh.J
-    psi_v_dot = (-u * ex, -abs(u) * u * ex, -v * ey, -abs(v) * v * ey)
+    psi_v_dot = (-ur * ex, -abs(ur) * ur * ex, -vr * ey, -abs(vr) * vr * ey)
     psi_w_dot = (-w * ez, -abs(w) * w * ez)
-    return Stage2Terms(l_x, l_y, a1, z6, z7, z8, z9, v_d2, omega_d2, v_d2_dot, omega_d2_dot,
-                       tau_u, tau_v, tau_w, psi_v_dot, psi_w_dot)
+    return Stage2Terms(r.l_x, r.l_y, r.alpha_1, r.z6, r.z7, z8, z9, r.v_d2, r.omega_d2,
+                       v_d2_dot, r.omega_d2_dot, tau_u, tau_v, tau_w, psi_v_dot, psi_w_dot)
 
 
 def initial_estimates(psi_v, psi_w, offset: float):

@@ -38,9 +38,11 @@ STAGE_CODE = {Stage.IDLE: IDLE, Stage.STAGE1: STAGE1, Stage.STAGE2: STAGE2,
 STAGE_OF = {code: stage for stage, code in STAGE_CODE.items()}
 
 # Per-run events of a campaign (core.batch, core.batch_py): times [s] (NaN where an
-# event did not happen), final stage code, baseline crossings, stage code at the first.
+# event did not happen), final stage code, baseline crossings, stage code at the first;
+# t_decline: the first decline (core.current), min_range_declined: the smallest true
+# range to the dock [m] while declined (NaN: never declined).
 EVENTS = ('t_handover', 't_switch', 't_dock', 't_end', 'stage', 'crossings',
-          'crossing_stage')
+          'crossing_stage', 't_decline', 'min_range_declined')
 
 
 @dataclass(frozen=True)
