@@ -106,7 +106,7 @@ def test_montecarlo_says_when_it_compiles(monkeypatch, capsys):
 
     def no_run(*a, **k):
         raise Stop
-    monkeypatch.setattr(campaign, 'run_campaign', no_run)
+    monkeypatch.setattr(campaign, 'run_campaigns', no_run)
     for cached, said in ((False, True), (True, False)):
         monkeypatch.setattr(batch, 'kernel_cached', lambda: cached)
         with pytest.raises(Stop):

@@ -7,15 +7,21 @@ simulator, in parallel) to docked or sim.t_max. Noise on or off by config.
 In this process by default; on a Dask cluster with --scheduler or --cluster local:N
 (the optional extra auv_docking[cluster]; see docs/cluster.md). --out writes every
 run's record to a .npz; --summarize FILE summarises and plots one again.
+--current-speeds A:B:N [--current-directions M] sweeps the ocean current over N speeds
+and M directions (tools/envelope.py, docs/currents.md): one campaign per cell, all on
+the same backend as one task list, one JSON record per cell on stdout, --plot writes
+the polar envelope.
 """
 
 import argparse
+from contextlib import contextmanager
 import math
 import os
 import sys
 import time
 
 from .common import add_scenario_args, fail, print_json, run_cli, scenario_from_args
+from .envelope import parse_directions, parse_speeds
 from .options import number, Parser
 
 RING_MAX = 1e6  # [m] farther starts are no docking approach
@@ -68,6 +74,11 @@ def build_parser():
     p.add_argument('--timeout', type=number(0.0, 1e6, lo_open=True, unit='s'), default=10.0,
                    help='seconds to wait for the scheduler (default 10)')
     p.add_argument('--out', metavar='FILE.npz', help="write every run's record (numpy .npz)")
+    p.add_argument('--current-speeds', type=parse_speeds, metavar='A:B:N',
+                   help='sweep the current over N speeds from A to B [m/s], --runs per '
+                        'cell; one JSON record per (speed, direction) cell')
+    p.add_argument('--current-directions', type=parse_directions, default=16, metavar='M',
+                   help='directions of the sweep, every 360/M deg from world +x (default 16)')
     return p
 
 
@@ -88,7 +99,8 @@ def format_summary(summ: dict) -> str:
         f't_dock       : p5 {_fmt(p["p5"], " s", 4)}, median {_fmt(p["p50"], " s", 4)}, '
         f'p95 {_fmt(p["p95"], " s", 4)}',
         f'failures     : never reached the switch range {f["never_switched"]}, '
-        f'switched but not docked {f["switched_not_docked"]}, fault {f["fault"]}',
+        f'switched but not docked {f["switched_not_docked"]}, fault {f["fault"]}'
+        + (f', declined {f["declined"]}' if 'declined' in f else ''),
         f'final |l_y|  : median {_fmt(ly["median"], " m")}, p95 {_fmt(ly["p95"], " m")}, '
         f'max {_fmt(ly["max"], " m")} (docked runs, true, at the stop)',
         f'final |a_1|  : median {_fmt(al["median"], " deg")}, p95 {_fmt(al["p95"], " deg")}, '
@@ -109,30 +121,59 @@ def _say_if_compiling(s):
               flush=True)
 
 
-def _simulate(args, s):
-    """Return (Campaign, how it ran) for the parsed arguments; progress on stderr."""
-    from tqdm import tqdm
-    from ..core.campaign import run_campaign
+@contextmanager
+def _backend(args, s, total: int):
+    """Yield (executor, chunk, how it runs) for the arguments' backend; total runs."""
     if args.chunk < 0:
         raise ValueError(f'--chunk {args.chunk}: expected at least 1 run per task')
-    bar = tqdm(total=args.runs, file=sys.stderr, unit='run', disable=None,
-               desc='docking_montecarlo')
-    with bar:
-        def progress(n):
-            bar.update(n - bar.n)
-        if args.scheduler is None and args.cluster is None:
-            _say_if_compiling(s)
-            c = run_campaign(s, args.runs, args.seed, args.ring, args.workers, args.chunk,
-                             progress)
-            return c, {'backend': 'in-process', 'workers': args.workers}
-        from ..cluster import dask_executor, default_chunk
-        with dask_executor(args.scheduler, args.cluster or 0, args.timeout) as ex:
-            slots = ex.slots()
-            chunk = args.chunk or default_chunk(s, args.runs, slots)
-            c = run_campaign(s, args.runs, args.seed, args.ring, chunk=chunk,
-                             progress=progress, executor=ex)
-        return c, {'backend': args.scheduler or f'local:{args.cluster}', 'workers': slots,
-                   'chunk': chunk}
+    if args.scheduler is None and args.cluster is None:
+        from ..core.campaign import in_process
+        _say_if_compiling(s)
+        yield (in_process(args.workers), args.chunk or max(8 * args.workers, 16),
+               {'backend': 'in-process', 'workers': args.workers})
+        return
+    from ..cluster import dask_executor, default_chunk
+    with dask_executor(args.scheduler, args.cluster or 0, args.timeout) as ex:
+        slots = ex.slots()
+        chunk = args.chunk or default_chunk(s, total, slots)
+        yield ex, chunk, {'backend': args.scheduler or f'local:{args.cluster}',
+                          'workers': slots, 'chunk': chunk}
+
+
+def _bar(total: int, desc: str):
+    """Return (tqdm bar on stderr, progress callback that sets it to n runs done)."""
+    from tqdm import tqdm
+    bar = tqdm(total=total, file=sys.stderr, unit='run', disable=None, desc=desc)
+    return bar, lambda n: bar.update(n - bar.n)
+
+
+def _simulate(args, s):
+    """Return (Campaign, how it ran) for the parsed arguments; progress on stderr."""
+    from ..core.campaign import run_campaigns
+    bar, progress = _bar(args.runs, 'docking_montecarlo')
+    with bar, _backend(args, s, args.runs) as (ex, chunk, how):
+        c = run_campaigns([(s, args.runs, args.seed, args.ring)], chunk, ex, progress)[0]
+    return c, how
+
+
+def _envelope(args, s, wall0):
+    """Run the current sweep (tools/envelope.py): JSON Lines on stdout, --plot the map."""
+    from .envelope import cells, dumps, run_envelope, write_envelope_figure
+    if args.out:
+        raise ValueError('--out: one records file per campaign; not with --current-speeds')
+    n_cells = len(cells(args.current_speeds, args.current_directions))
+    bar, progress = _bar(n_cells * args.runs, 'current sweep')
+    with bar, _backend(args, s, n_cells * args.runs) as (ex, chunk, how):
+        recs = run_envelope(s, args.current_speeds, args.current_directions, args.runs,
+                            args.seed, args.ring, chunk, ex, progress)
+    for rec in recs:
+        print(dumps(rec), flush=True)
+    if args.plot:
+        print(f'figure: {write_envelope_figure(recs, s, args.plot)}', file=sys.stderr)
+    print(f'current sweep: {n_cells} campaigns x {args.runs} runs ({how["backend"]}, '
+          f'{how["workers"]} workers) in {time.perf_counter() - wall0:.1f} s wall',
+          file=sys.stderr)
+    return 0
 
 
 def _report(args, c, s, summ):
@@ -175,7 +216,7 @@ def main(argv=None):
         if args.summarize:
             from ..records import load_records
             c, s, meta = load_records(args.summarize)
-            summ = summarize(c)
+            summ = summarize(c, s.estimator.enabled)
             summ.update(meta)
             if not meta.get('complete', True):
                 print(f'note: an interrupted campaign, {summ["runs"]} of '
@@ -191,13 +232,15 @@ def main(argv=None):
         from ..cluster import ClusterError
         from ..core.campaign import CampaignInterrupted
         try:
+            if args.current_speeds is not None:
+                return _envelope(args, s, wall0)
             c, how = _simulate(args, s)
         except ClusterError as e:
             fail(str(e))
         except CampaignInterrupted as e:
             _save_interrupted(args, s, e, time.perf_counter() - wall0)
             raise
-        summ = summarize(c)
+        summ = summarize(c, s.estimator.enabled)
         summ.update(mode=s.approach.mode, noise=s.noise.enabled, seed=args.seed,
                     ring=list(args.ring), **how, wall_time_s=time.perf_counter() - wall0)
         if args.out:
