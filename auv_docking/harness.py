@@ -40,7 +40,7 @@ from .bags.reader import SCENARIO_KEY
 from .bags.recorder import BagRecorder, deep
 from .config import scenario_tree, scenario_yaml
 from .interrupt import Interrupted, SIGNALS
-from .ros import qos
+from .ros import qos, tap
 from .ros.convert import header_of_cdr, state_of
 from .ros.run import child_setup, make_executor
 
@@ -66,6 +66,14 @@ GRAPH_TOPICS = {
 REQUIRED = (('sim/odom', 1, 1), ('usbl/left', 1, 1), ('usbl/right', 1, 1),
             ('sim/usbl_ready', 1, 1), ('nav/twist', 1, 1), ('cmd/wrench', 1, 1),
             ('docking/state', 1, 1))
+
+
+def _graph_name(topic: str) -> str:
+    """Return the bag's name of a resolved topic: the GRAPH_TOPICS key ('/cmd/wrench': 'cmd/wrench')."""
+    if topic in GRAPH_TOPICS:
+        return topic
+    rel = topic[1:] if topic.startswith('/') else topic
+    return rel if rel in GRAPH_TOPICS else topic
 
 
 class HarnessError(RuntimeError):
@@ -100,7 +108,11 @@ LOCKSTEP = {'docking_controller': {'lockstep': True, 'autoactivate': False},
 class _Monitor(Node):
     """The harness's node: records, watches docking/state and sim time, starts docking."""
 
-    def __init__(self, context, bag, storage, t_max):
+    def __init__(self, context, bag, storage, t_max, tapped: bool = False):
+        """
+        tapped: the nodes hand their publications to the bag themselves (ros/tap,
+        --processes): no topic is recorded over DDS.
+        """
         super().__init__('docking_harness', context=context)
         from diagnostic_msgs.msg import DiagnosticStatus
         from std_srvs.srv import Trigger
@@ -113,9 +125,11 @@ class _Monitor(Node):
         self.recorder = None
         self.graph = None
         self.finished = rclpy.task.Future()
+        self.tapped = tapped and bag is not None
         if bag is not None:
             self.recorder = BagRecorder(self, bag, storage, clock_ns=self.sim_ns,
                                         sequence_gaps=False)
+        if bag is not None and not self.tapped:
             for topic, (type_name, q) in GRAPH_TOPICS.items():
                 # a deep reader queue: a harness that falls behind loses no message
                 self.recorder.add_topic(topic, type_name, deep(q), offered=[q])
@@ -177,12 +191,13 @@ class _Monitor(Node):
         """Tell whether the run ended and the bag holds every state message seen."""
         if not self.ended:
             return False
-        return self.recorder is None or \
+        # tapped: every publication is in the bag once the node processes have exited
+        return self.recorder is None or self.tapped or \
             self.recorder.counts.get('docking/state', 0) >= self.n_state
 
     def graph_ready(self) -> bool:
         for topic, n_pub, n_sub in REQUIRED:
-            extra = 1 if self.recorder is not None else 0
+            extra = 1 if self.recorder is not None and not self.tapped else 0
             if (self.count_publishers(topic) < n_pub
                     or self.count_subscribers(topic) < n_sub + extra):
                 return False
@@ -231,11 +246,16 @@ def _node_command(name: str):
 class Graph:
     """The three nodes, in this process or as child processes."""
 
-    def __init__(self, params_file, context, processes: bool, log_dir):
+    def __init__(self, params_file, context, processes: bool, log_dir, recorder=None):
+        """
+        recorder: with processes, a BagRecorder that every node's publications are
+        tapped into (ros/tap: a pipe per node, read by a thread of this process).
+        """
         self.processes = processes
         self.nodes = []
         self.procs = []
         self.logs = []
+        self.taps = []
         args = ['--ros-args', '--params-file', str(params_file)]
         if processes:
             env = dict(os.environ, AUV_DOCKING_EXECUTOR=os.environ.get(
@@ -245,12 +265,20 @@ class Graph:
             for name in NODES:
                 log = open(Path(log_dir) / f'{name}.log', 'w+')
                 self.logs.append(log)
+                fds = ()
+                if recorder is not None:
+                    fds = (self._tap(name, recorder),)
+                    env = dict(env, **{tap.ENV_FD: str(fds[0])})
                 # a session of its own: a terminal's Ctrl-C reaches the harness only
-                self.procs.append(subprocess.Popen(_node_command(name) + args, env=env,
-                                                   stdout=log, stderr=subprocess.STDOUT,
-                                                   stdin=subprocess.DEVNULL,
-                                                   start_new_session=True,
-                                                   preexec_fn=child_setup(os.getpid())))
+                try:
+                    self.procs.append(subprocess.Popen(
+                        _node_command(name) + args, env=env, stdout=log,
+                        stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                        start_new_session=True, pass_fds=fds,
+                        preexec_fn=child_setup(os.getpid())))
+                finally:
+                    for fd in fds:  # the node's end: only the node holds it now
+                        os.close(fd)
         else:
             from .nodes.docking_controller import DockingController
             from .nodes.plant_simulator import PlantSimulator
@@ -262,6 +290,32 @@ class Graph:
                 rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
             for cls in (PlantSimulator, UsblSimulator, DockingController):
                 self.nodes.append(cls(context=context, cli_args=args))
+
+    def _tap(self, name: str, recorder) -> int:
+        """Start reading a node's tap stream into recorder; return the pipe's write end."""
+        r, w = os.pipe()
+
+        def declare(topic, type_name, fields):
+            from rclpy.qos import QoSProfile
+            hist, depth, rel, dur = fields
+            q = QoSProfile(history=hist, depth=depth, reliability=rel, durability=dur)
+            key = _graph_name(topic)
+            return recorder.add_tapped(key, type_name, q), key
+        self.taps.append(tap.TapReader(
+            r, declare, lambda key, t_ns, raw: recorder.write_tapped(*key, t_ns, raw),
+            name=f'tap {name}'))
+        return w
+
+    def join_taps(self, timeout_s: float = 10.0) -> list:
+        """Wait for every tap stream to end (the nodes exited); return the problems."""
+        deadline = time.monotonic() + timeout_s
+        problems = []
+        for name, t in zip(NODES, self.taps):
+            if not t.join(max(0.1, deadline - time.monotonic())):
+                problems.append(f'{name}: tap stream still open after {timeout_s:g} s')
+            elif t.error:
+                problems.append(f'{name}: tap stream: {t.error}')
+        return problems
 
     def dead(self):
         """Return a message naming a node process that has exited, or None."""
@@ -401,7 +455,7 @@ def run_scenario(scenario, bag=None, storage: str = 'mcap', processes: bool = Fa
         ctx = Context()
         rclpy.init(context=ctx)
         executor = make_executor(ctx)
-        monitor = _Monitor(ctx, bag, storage, scenario.sim.t_max)
+        monitor = _Monitor(ctx, bag, storage, scenario.sim.t_max, tapped=processes)
         stop['monitor'] = monitor
         if monitor.recorder is not None:
             # the bag carries its scenario, so docking_evaluate/plot need no --config
@@ -409,7 +463,8 @@ def run_scenario(scenario, bag=None, storage: str = 'mcap', processes: bool = Fa
         _raise_if_stopped(stop)
         logs = os.environ.get('AUV_DOCKING_NODE_LOGS') or tmp  # kept when named
         Path(logs).mkdir(parents=True, exist_ok=True)
-        graph = Graph(params, ctx, processes, logs)
+        graph = Graph(params, ctx, processes, logs,
+                      recorder=monitor.recorder if monitor.tapped else None)
         for n in [monitor] + graph.nodes:
             executor.add_node(n)
         _bring_up(executor, monitor, graph, stop)
@@ -445,10 +500,14 @@ def run_scenario(scenario, bag=None, storage: str = 'mcap', processes: bool = Fa
         raise
     finally:  # still under the flag-only handlers: a second signal cannot cut this short
         try:
-            if monitor is not None and monitor.recorder is not None:
+            tapped = monitor is not None and monitor.tapped
+            if monitor is not None and monitor.recorder is not None and not tapped:
                 monitor.recorder.close()
             codes = graph.close() if graph is not None else []
             failed = graph.failures(codes) if graph is not None else []
+            if tapped:  # the nodes have exited: their streams end with all they published
+                failed += graph.join_taps() if graph is not None else []
+                monitor.recorder.close()
             if graph is not None:
                 graph.close_logs()
             if executor is not None:

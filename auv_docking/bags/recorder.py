@@ -12,6 +12,8 @@ What DDS says it could not deliver is counted per topic in `lost`: message-lost 
 of the subscription (`dds`) and gaps in each publisher's sequence numbers (`gaps`).
 """
 
+import threading
+
 import rclpy.clock
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -57,9 +59,38 @@ class BagRecorder:
         self.sequence_gaps = sequence_gaps
         self.clock_ns = clock_ns or (lambda: node.get_clock().now().nanoseconds)
         self.on_write = None  # optional callable(topic) after each written message
+        self.lock = threading.Lock()  # tapped messages come from reader threads (ros/tap)
         self.timer = node.create_timer(
-            flush_s / 2, self.writer.flush_if_due,
+            flush_s / 2, self._flush_if_due,
             clock=rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME))
+
+    def _flush_if_due(self):
+        with self.lock:
+            self.writer.flush_if_due()
+
+    def add_tapped(self, topic: str, type_name: str, offered) -> int:
+        """
+        Add a topic whose messages come from a publisher's tap (ros/tap), not from DDS.
+
+        offered: the publisher's rclpy QoS profile. A topic already added (another node
+        publishing it, e.g. /diagnostics) keeps its connection. Thread-safe; returns the
+        connection id for write_tapped.
+        """
+        with self.lock:
+            if topic not in self.conns:
+                self.conns[topic] = self.writer.add_connection(topic, type_name,
+                                                               [bag_qos(offered)])
+                self.counts[topic] = 0
+                self.lost[topic] = {'dds': 0, 'gaps': 0}
+            return self.conns[topic]
+
+    def write_tapped(self, cid: int, topic: str, t_ns: int, raw: bytes):
+        """Write one tapped message of connection cid at log time t_ns (thread-safe)."""
+        with self.lock:
+            if self.closed:
+                raise RuntimeError(f'{topic}: tapped message after the bag was closed')
+            self.writer.write(cid, t_ns, raw)
+            self.counts[topic] += 1
 
     def set_custom_data(self, key: str, value: str):
         """Store a key/value string in the bag's metadata (custom_data)."""
@@ -129,9 +160,10 @@ class BagRecorder:
 
     def close(self):
         """Close the bag (idempotent): metadata written, file complete."""
-        if self.closed:
-            return
-        self.closed = True
+        with self.lock:
+            if self.closed:
+                return
+            self.closed = True
         try:
             self.writer.close()
         finally:

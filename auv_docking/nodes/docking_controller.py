@@ -152,6 +152,13 @@ class DockingController(ManagedNode):
             return int(round(self.last_t * 1e9))
         return self.get_clock().now().nanoseconds
 
+    def tap_time_ns(self) -> int:
+        """Return the log time [ns] of a message published now (ros/tap): lockstep, the step's."""
+        if self.gate is None and self.opts is not None:
+            return self.get_clock().now().nanoseconds
+        last_t = getattr(self, 'last_t', None)  # [s] none before configure
+        return int(round(last_t * 1e9)) if last_t is not None else 0
+
     def make_markers(self):
         """Return the docking/markers feed (the static scene published at once), or None."""
         o = self.opts

@@ -73,6 +73,10 @@ class PlantSimulator(Node):
         """Return the current sim time [ns]."""
         return self.k * self.period_ns
 
+    def tap_time_ns(self) -> int:
+        """Return the log time [ns] of a message published now (ros/tap): the step's."""
+        return self.t_ns
+
     def publish_clock(self):
         """Publish /clock at the current step."""
         self.clock_pub.publish(convert.clock_cdr(self.t_ns))

@@ -31,12 +31,17 @@ class UsblSimulator(Node):
         self.scenario, self.opts = declare_scenario(self, UsblSimOptions, reads=USBL_SIM_READS)
         self.model = UsblModel(self.scenario)
         self.prev = None  # (t [s], pose) of the previous odometry
+        self.t_ns = 0  # [ns] stamp of the latest odometry: the step worked on (ros/tap)
         self.left_pub = self.create_publisher(PointStamped, 'usbl/left', qos.SENSOR)
         self.right_pub = self.create_publisher(PointStamped, 'usbl/right', qos.SENSOR)
         self.ready_pub = self.create_publisher(Header, 'sim/usbl_ready', qos.RELIABLE)
         # CDR bytes in and out (ros/cdr): building message objects was most of a step
         self.create_subscription(Odometry, 'sim/odom', self.on_odom, qos.RELIABLE, raw=True)
         self.health = Health(self, 'usbl simulator')
+
+    def tap_time_ns(self) -> int:
+        """Return the log time [ns] of a message published now (ros/tap): the step's."""
+        return self.t_ns
 
     def on_odom(self, raw: bytes):
         """Publish the fixes due at this pose's time (core.usbl_sim), then the step marker."""
@@ -46,6 +51,7 @@ class UsblSimulator(Node):
             self.health.count('malformed_odometry')
             return
         t = t_ns * 1e-9
+        self.t_ns = t_ns
         if self.prev is not None and t <= self.prev[0]:  # a resent step: same fixes again
             fixes = self.last_fixes if t == self.prev[0] else []
         else:

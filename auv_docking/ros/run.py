@@ -22,6 +22,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from .paramfiles import check_node_blocks, params_files_of
+from .tap import tapped_class
 from ..config import check_file_size
 from ..core.params import ParameterError
 from ..interrupt import PENDING
@@ -172,7 +173,7 @@ def run_node(node_cls, args=None):
         return 2
     node = executor = None
     try:
-        node = node_cls()
+        node = tapped_class(node_cls)()  # the harness's bag, in --processes mode
         check_node_blocks(files, node.get_fully_qualified_name())
         executor = make_executor()
         executor.add_node(node)
