@@ -69,7 +69,7 @@ REQUIRED = (('sim/odom', 1, 1), ('usbl/left', 1, 1), ('usbl/right', 1, 1),
 
 
 def _graph_name(topic: str) -> str:
-    """Return the bag's name of a resolved topic: the GRAPH_TOPICS key ('/cmd/wrench': 'cmd/wrench')."""
+    """Return the bag's name of a resolved topic: its GRAPH_TOPICS key, if it has one."""
     if topic in GRAPH_TOPICS:
         return topic
     rel = topic[1:] if topic.startswith('/') else topic
@@ -110,6 +110,8 @@ class _Monitor(Node):
 
     def __init__(self, context, bag, storage, t_max, tapped: bool = False):
         """
+        Make the harness's node; record to bag (None: no bag).
+
         tapped: the nodes hand their publications to the bag themselves (ros/tap,
         --processes): no topic is recorded over DDS.
         """
@@ -248,6 +250,8 @@ class Graph:
 
     def __init__(self, params_file, context, processes: bool, log_dir, recorder=None):
         """
+        Start the nodes in this process, or as processes (processes=True).
+
         recorder: with processes, a BagRecorder that every node's publications are
         tapped into (ros/tap: a pipe per node, read by a thread of this process).
         """
