@@ -65,9 +65,14 @@ def _evaluate(bag, tmp_path) -> dict:
 
 
 def _assert_every_step_whole(stamps: dict):
-    """Every step that has a command has each lockstep message of its stamp, once."""
-    steps = stamps['cmd/wrench']
-    assert len(steps) == len(set(steps)) == len(stamps['docking/errors']) > 100
+    """
+    Every step that has a command has each lockstep message of its stamp.
+
+    A step stalled for 0.5 s is sent again (the plant's watchdog, the controller's
+    resent command): a stamp may come twice, never go missing.
+    """
+    steps = set(stamps['cmd/wrench'])
+    assert len(steps) == len(stamps['docking/errors']) > 100
     for topic in LOCKSTEP:
         if topic in ('usbl/left', 'usbl/right'):
             continue  # measurement stamps (no delay in paper.yaml: the step's)
@@ -103,7 +108,7 @@ def test_a_stopped_harness_loses_no_step(tmp_path):
     stamps, damage, still_open = _stamps(bag)
     assert not damage and not still_open
     _assert_every_step_whole(stamps)
-    n = len(stamps['cmd/wrench'])
+    n = len(set(stamps['cmd/wrench']))
     assert n == 3002  # t = 0 ... 30 s at 100 Hz, and the plant's final odometry at 30.01 s
     ev = _evaluate(bag, tmp_path)
     assert ev['identical'] and ev['compared'] == n
@@ -134,4 +139,4 @@ def test_sigterm_mid_run_keeps_every_step_published(tmp_path):
     # the plant had sent the step after the last command (or was stopped before it)
     assert max(stamps['sim/odom']) >= max(stamps['cmd/wrench'])
     ev = _evaluate(bag, tmp_path)
-    assert ev['identical'] and ev['compared'] == len(stamps['cmd/wrench'])
+    assert ev['identical'] and ev['compared'] == len(set(stamps['cmd/wrench']))

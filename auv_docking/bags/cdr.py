@@ -64,3 +64,37 @@ def fast_unpacker(layout):
             raise ValueError(f'{layout.type_name}: malformed or truncated CDR '
                              f'({len(raw)} bytes)') from None
     return unpack
+
+
+def batch_values(payloads, layout, unpack):
+    """
+    Return (stamps [ns] (n,), values (n, k)) of an (n, size) uint8 array of CDR messages.
+
+    The vectorised fast_unpacker: None unless every message is little-endian CDR with
+    one frame_id length, and the first decodes to the same by unpack (one message at a
+    time, which checks the layout); the caller then decodes them one by one.
+    """
+    import numpy as np
+    n, size = payloads.shape
+    if n == 0 or size < 16 or layout.child_frame or 'x' in layout.values.format:
+        return None
+    head = payloads[:, :16].copy()
+    if (head[:, 0] != 0).any() or (head[:, 1] != 1).any():
+        return None
+    frame_len = head[:, 12:16].view('<u4').ravel()
+    if (frame_len != frame_len[0]).any():
+        return None
+    k = layout.values.size // 8
+    off = 4 + ((12 + int(frame_len[0]) + 7) & -8)
+    if off + 8 * k > size:
+        return None
+    stamps = head[:, 4:8].view('<i4').ravel().astype(np.int64) * 1_000_000_000 + \
+        head[:, 8:12].view('<u4').ravel().astype(np.int64)
+    values = payloads[:, off:off + 8 * k].copy().view('<f8')
+    try:
+        stamp0, vals0 = unpack(payloads[0].tobytes())
+    except ValueError:
+        return None
+    if stamp0 != stamps[0] or np.asarray(vals0, dtype=float).tobytes() != values[0].tobytes():
+        return None
+    return stamps, values

@@ -102,6 +102,24 @@ def _decode(raw, conn, role, fast=True):
         return stamp, (a.x, a.y, a.z, b.x, b.y, b.z)
 
 
+def _add_batch(batch, keys, stamps, values, decode, role, by_stamp) -> int:
+    """Append a Batch of one input's messages to its arrays; return how many."""
+    layout = cdr.LAYOUTS[INPUTS[role][1]]
+    got = cdr.batch_values(batch.payloads, layout, decode)
+    if got is None:
+        for t_log, row in zip(batch.times.tolist(), batch.payloads):
+            stamp, vals = decode(row.tobytes())
+            keys.append(stamp if by_stamp else t_log)
+            stamps.append(stamp)
+            values.extend(vals)
+        return len(batch)
+    st, vals = got
+    keys.frombytes((st if by_stamp else batch.times).astype(np.int64).tobytes())
+    stamps.frombytes(st.tobytes())
+    values.frombytes(vals.tobytes())
+    return len(batch)
+
+
 def load_inputs(path, order: str = 'stamp', fast: bool = True) -> Inputs:
     """
     Read the evaluation inputs of a bag; every failure is a one-line BagError.
@@ -121,13 +139,17 @@ def load_inputs(path, order: str = 'stamp', fast: bool = True) -> Inputs:
         # per connection: the arrays it fills and its decoder (CDR fast path or typestore)
         sinks = {c.id: (*rows[roles[c.id]], _decoder(c, roles[c.id], fast))
                  for c in conns if c.id in roles}
-        for conn, t_log, raw in reader.messages(connections=conns):
+        batch = [c for c in conns if c.id in roles] if fast else None
+        for conn, t_log, raw in reader.messages(connections=conns, batch=batch):
             sink = sinks.get(conn.id)
             if sink is None:
                 m = typestore().deserialize_cdr(raw, conn.msgtype)
                 states.append({kv.key: kv.value for kv in m.values})
                 continue
             keys, stamps, values, decode = sink
+            if t_log is None:  # a Batch of one chunk (mcap): numpy, else one at a time
+                n += _add_batch(raw, keys, stamps, values, decode, roles[conn.id], by_stamp)
+                continue
             stamp, vals = decode(raw)
             keys.append(stamp if by_stamp else t_log)
             stamps.append(stamp)
@@ -219,24 +241,34 @@ def evaluate(inp: Inputs, s, t_start=None, homing=None) -> Evaluation:
     n = len(t_ns)
     tau, tau_cmd = np.full((n, 3), math.nan), np.full((n, 3), math.nan)
     stage, waiting = np.empty(n, dtype=np.int64), np.zeros(n, dtype=bool)
+    rows, cmd_rows, waits, codes = [], [], [], []  # per step run (numpy rows at the end)
     last_t = None
+    on_twist, on_fix, step = rt.on_twist, rt.on_fix, rt.step
+    k = 0
     for k, (key_k, tk) in enumerate(zip(keys, t_ns)):
+        if rt.stage not in ACTIVE:
+            break  # stopped (docked, aborted, never started): no input can change a step now
         while nxt is not None and nxt[0] <= key_k:
             _, role, ts, a, b, c = nxt
             nxt = next(events, None)
             if role == 'twist':
-                rt.on_twist(ts, a, b, c, frame)
+                on_twist(ts, a, b, c, frame)
             else:
-                rt.on_fix(role, ts, a, b, frame)
-        if rt.stage in ACTIVE:
-            t = tk * 1e-9
-            dt = period if last_t is None else min(max(t - last_t, 0.0), 5.0 * period)
-            last_t = t
-            res = rt.step(t, dt or period)
-            tau[k] = res.tau
-            tau_cmd[k] = res.out.tau_cmd if res.out is not None else res.tau
-            waiting[k] = bool(res.faults)
-        stage[k] = STAGE_CODE[rt.stage]
+                on_fix(role, ts, a, b, frame)
+        t = tk * 1e-9
+        dt = period if last_t is None else min(max(t - last_t, 0.0), 5.0 * period)
+        last_t = t
+        res = step(t, dt or period)
+        rows.append(res.tau)
+        cmd_rows.append(res.out.tau_cmd if res.out is not None else res.tau)
+        waits.append(bool(res.faults))
+        codes.append(STAGE_CODE[rt.stage])
+    else:
+        k = n
+    if rows:
+        tau[:k], tau_cmd[:k] = rows, cmd_rows
+        waiting[:k], stage[:k] = waits, codes
+    stage[k:] = STAGE_CODE[rt.stage]
     rec = cmd.values[k_step][:, [0, 1, 5]]
     return Evaluation(np.asarray(t_ns, dtype=np.int64), tau, tau_cmd, stage, rec, waiting,
                       rt.cs)

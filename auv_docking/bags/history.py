@@ -22,7 +22,7 @@ import struct
 
 import numpy as np
 
-from .cdr import fast_unpacker
+from .cdr import batch_values, fast_unpacker
 from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
 from ..core.fixes import propagate
@@ -135,6 +135,11 @@ class _Series:
         self.t.append(t_ns * 1e-9)
         self.v.extend(values)
 
+    def add_many(self, t_ns, values):
+        """Append (n,) stamps [ns] and (n, width) values (the same floats as add)."""
+        self.t.frombytes((t_ns * 1e-9).tobytes())
+        self.v.frombytes(np.ascontiguousarray(values, dtype=float).tobytes())
+
     def arrays(self):
         t = np.frombuffer(self.t, dtype=float) if len(self.t) else np.empty(0)
         v = np.frombuffer(self.v, dtype=float).reshape(-1, self.width) if len(self.v) \
@@ -144,6 +149,28 @@ class _Series:
 
 
 _FAST = {role: fast_unpacker(layout) for role, layout in LAYOUT.items()}
+_COLUMNS = {'left': [0, 1], 'right': [0, 1], 'twist': [0, 1, 5], 'cmd': [0, 1, 5]}
+
+
+UNDECODABLE = (ValueError, IndexError, KeyError, AssertionError, struct.error)
+
+
+def _undecodable(path, c, e) -> BagError:
+    return BagError(f'{path}: a {c.msgtype} message on {c.topic} does not decode: '
+                    f'{str(e).splitlines()[0] if str(e) else type(e).__name__}')
+
+
+def _add_batch(series, role, batch, k0: int, stride: int, msgtype):
+    """Add the messages of a Batch numbered k0, k0 + 1, ... of their topic, every stride-th."""
+    keep = np.flatnonzero((k0 + np.arange(len(batch))) % stride == 0)
+    payloads = batch.payloads[keep]
+    got = batch_values(payloads, LAYOUT[role], _FAST[role]) if role in _COLUMNS else None
+    if got is None:
+        for row in payloads:
+            series.add(*_decode(role, row.tobytes(), msgtype))
+        return
+    stamps, values = got
+    series.add_many(stamps, values[:, _COLUMNS[role]])
 
 
 def _decode(role, raw, msgtype):
@@ -190,8 +217,18 @@ def read_history(path, station=((1.0, 0.0), (-1.0, 0.0)), max_points: int = MAX_
                   roles[c.id] in DECIMATE else 1 for c in conns}
         seen = {}
         ts = typestore()
-        for c, t_log, raw in bag.messages(conns):
+        batch = [c for c in conns if roles[c.id] in _COLUMNS]
+        for c, t_log, raw in bag.messages(conns, batch=batch):
             role = roles[c.id]
+            if t_log is None:  # a Batch of one chunk (mcap)
+                k0 = seen.get(c.id, -1) + 1
+                seen[c.id] = k0 + len(raw) - 1
+                counts[c.topic] = k0 + len(raw)
+                try:
+                    _add_batch(series[role], role, raw, k0, stride[c.id], c.msgtype)
+                except UNDECODABLE as e:
+                    raise _undecodable(path, c, e) from None
+                continue
             k = seen[c.id] = seen.get(c.id, -1) + 1
             counts[c.topic] = k + 1
             if k % stride[c.id]:
@@ -209,10 +246,8 @@ def read_history(path, station=((1.0, 0.0), (-1.0, 0.0)), max_points: int = MAX_
                         errors_v.append(np.asarray(m.position, dtype=float))
                 else:
                     series[role].add(*_decode(role, raw, c.msgtype))
-            except (ValueError, IndexError, KeyError, AssertionError, struct.error) as e:
-                raise BagError(f'{path}: a {c.msgtype} message on {c.topic} does not decode: '
-                               f'{str(e).splitlines()[0] if str(e) else type(e).__name__}') \
-                    from None
+            except UNDECODABLE as e:
+                raise _undecodable(path, c, e) from None
     arr = {r: s.arrays() for r, s in series.items()}
     h = {}
     t_o, odom = arr['odom']

@@ -286,7 +286,86 @@ class _Reader:
         return b
 
 
-def scan(f, scan_out: Scan, repair: bool = False, want=None):
+class Batch:
+    """The messages of one channel in one chunk, all of one size (scan with batch=)."""
+
+    __slots__ = ('times', 'payloads')
+
+    def __init__(self, times, payloads):
+        """times: (n,) int64 log times [ns]; payloads: (n, size) uint8, the CDR bytes."""
+        self.times, self.payloads = times, payloads
+
+    def __len__(self):
+        """Return the number of messages."""
+        return len(self.times)
+
+
+def _gather(buf, at, n: int):
+    """Return the n bytes at each offset of at, as an (len(at), n) uint8 array."""
+    import numpy as np
+    return buf[at[:, None] + np.arange(n)]
+
+
+def _indexed_chunk(data, index_bodies, want, batch):
+    """
+    Return the rows of a chunk from its message indexes, or None to walk it record by record.
+
+    Only when the indexes tile the chunk exactly with message records (every byte, in
+    offset order, each record's opcode, channel and log time as indexed): then nothing
+    else is in the chunk, and this is what the walk would find. Channels in batch come
+    as one row (cid, None, Batch, offset) when all their records have one size.
+    """
+    import numpy as np
+    if not index_bodies:
+        return None
+    cids, times, offs = [], [], []
+    for body in index_bodies:
+        cid = _U16.unpack_from(body, 0)[0]
+        n = _U32.unpack_from(body, 2)[0]
+        if n % 16 or 6 + n > len(body):
+            return None
+        pairs = np.frombuffer(body, dtype='<u8', count=n // 8, offset=6).reshape(-1, 2)
+        cids.append(np.full(len(pairs), cid, dtype=np.int64))
+        times.append(pairs[:, 0].astype(np.int64))
+        offs.append(pairs[:, 1].astype(np.int64))
+    cid, t, o = (np.concatenate(x) for x in (cids, times, offs))
+    buf = np.frombuffer(data, dtype=np.uint8)
+    size = len(buf)
+    if not len(o):
+        return None
+    order = np.argsort(o, kind='stable')
+    cid, t, o = cid[order], t[order], o[order]
+    if o[0] != 0 or o[-1] + 31 > size or (np.diff(o) < 31).any():
+        return None
+    length = _gather(buf, o + 1, 8).copy().view('<u8').ravel().astype(np.int64)
+    end = o + 9 + length
+    if end[-1] != size or (end[:-1] != o[1:]).any() or (buf[o] != OP_MESSAGE).any() \
+            or (length < 22).any():
+        return None
+    if (_gather(buf, o + 9, 2).copy().view('<u2').ravel() != cid).any() or \
+            (_gather(buf, o + 15, 8).copy().view('<u8').ravel().astype(np.int64) != t).any():
+        return None
+    rows = []
+    singles = np.ones(len(o), dtype=bool)
+    for c in np.unique(cid).tolist():
+        if (want is not None and c not in want) or c not in batch:
+            continue
+        sel = np.flatnonzero(cid == c)
+        n_bytes = length[sel]
+        if (n_bytes != n_bytes[0]).any():
+            continue  # of several sizes: one message at a time
+        rows.append((c, None, Batch(t[sel], _gather(buf, o[sel] + 31, int(n_bytes[0]) - 22)),
+                     int(o[sel[0]])))
+        singles[sel] = False
+    for i in np.flatnonzero(singles).tolist():
+        c = int(cid[i])
+        if want is None or c in want:
+            rows.append((c, int(t[i]), data[int(o[i]) + 31:int(end[i])], int(o[i])))
+    rows.sort(key=lambda row: row[3])
+    return rows, int(t[-1])
+
+
+def scan(f, scan_out: Scan, repair: bool = False, want=None, batch=None):
     """
     Yield (channel id, log time [ns], payload) of every message of an MCAP file, in order.
 
@@ -296,6 +375,8 @@ def scan(f, scan_out: Scan, repair: bool = False, want=None):
     Raises McapDamage for a chunk whose CRC does not match (naming it and its topics),
     unless repair, and for a file that is not MCAP. want: channel ids of the messages to
     yield (None: all); chunks with a CRC skip the others without slicing them.
+    batch: channel ids whose messages may come as (cid, None, Batch): a chunk whose CRC
+    matches and whose message indexes tile it is read with numpy, without a walk.
     """
     r = _Reader(f)
     head = r.read(8)
@@ -322,9 +403,27 @@ def scan(f, scan_out: Scan, repair: bool = False, want=None):
             yield cid, t, body[22:]
         elif op == OP_CHUNK:
             n_chunk += 1
+            bodies = None
+            if batch:  # the message indexes that follow, for the numpy path
+                bodies = []
+                while True:
+                    pending = _next_record(r, scan_out)
+                    if pending is None or pending[0] != OP_MESSAGE_INDEX:
+                        break
+                    bodies.append(pending[1])
+                    pending = None
+                fast = _fast_chunk(body, bodies, want, batch)
+                if fast is not None:
+                    rows, scan_out.last_time = fast
+                    for cid, t, payload, _ in rows:
+                        yield cid, t, payload
+                    continue
             rows, crc, what = _chunk(body, start, n_chunk, scan_out, repair, want)
             index = set()
-            if isinstance(rows, dict) or not crc:  # the message indexes that follow
+            if bodies is not None:
+                for b in bodies:
+                    index |= _message_index(b)
+            elif isinstance(rows, dict) or not crc:  # the message indexes that follow
                 while True:
                     pending = _next_record(r, scan_out)
                     if pending is None or pending[0] != OP_MESSAGE_INDEX:
@@ -448,6 +547,19 @@ def _chunk(body, start, n_chunk, scan_out, repair, want=None):
         if t is None:  # a writer may put schemas and channels inside its chunks
             (_schema if cid == OP_SCHEMA else _channel)(payload, scan_out)
     return [row for row in rows if row[1] is not None], crc, what
+
+
+def _fast_chunk(body, index_bodies, want, batch):
+    """Return (rows, last log time) of an uncompressed chunk whose CRC matches, by its index."""
+    t0, t1, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
+    compression, p = _read_string(body, _CHUNK_HEAD.size)
+    clen = _U64.unpack_from(body, p)[0]
+    if compression != '' or crc == 0 or clen != size:
+        return None
+    data = memoryview(body)[p + 8:p + 8 + clen]
+    if len(data) != clen or zlib.crc32(data) != crc:
+        return None  # the walk reports it
+    return _indexed_chunk(data, index_bodies, want, batch)
 
 
 def _lenient_counts(data) -> dict:

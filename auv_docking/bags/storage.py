@@ -198,8 +198,8 @@ class Bag:
             conns.append(Connection(cid, ch.topic, ch.schema, _parse_qos(q), expected))
         return self._from_entries(conns)
 
-    def _mcap_messages(self, ids):
-        from .mcapio import McapDamage, Scan, scan
+    def _mcap_messages(self, ids, batch=None):
+        from .mcapio import Batch, McapDamage, Scan, scan
         sc = self._scan = Scan()
         sc.schemas.update(self._channels_scan.schemas)  # the summary's, for damaged chunks
         sc.channels.update(self._channels_scan.channels)
@@ -207,7 +207,7 @@ class Bag:
         counts = self.counts
         with open(self.file, 'rb') as fh:
             try:
-                for cid, t, raw in scan(fh, sc, repair=self.repair, want=ids):
+                for cid, t, raw in scan(fh, sc, repair=self.repair, want=ids, batch=batch):
                     c = by_id.get(cid)
                     if c is None:
                         ch = sc.channels.get(cid)
@@ -217,10 +217,11 @@ class Bag:
                             ch.metadata.get('offered_qos_profiles')), None)
                         self.connections.append(c)
                         by_id[cid] = c
+                    k = len(raw) if type(raw) is Batch else 1
                     try:
-                        counts[cid] += 1
+                        counts[cid] += k
                     except KeyError:
-                        counts[cid] = 1
+                        counts[cid] = k
                     if ids is None or cid in ids:
                         yield c, t, raw
             except McapDamage as e:
@@ -283,18 +284,21 @@ class Bag:
                                                         ' (none was committed before it stopped)'))
 
     # -- both ---------------------------------------------------------------------------
-    def messages(self, connections=None):
+    def messages(self, connections=None, batch=None):
         """
         Yield (connection, log time [ns], raw CDR) in the bag's order; BagError on damage.
 
         The bag's order is the file order for mcap (a recorder's receive order) and log
         time order for sqlite3. After the last message, counts are checked against the
-        bag's index (topics whose count the bag states).
+        bag's index (topics whose count the bag states). batch: connections whose
+        messages may come many at a time, as (connection, None, mcapio.Batch) of one
+        chunk (log times and an (n, size) array of CDR bytes; mcap chunks with a CRC and
+        message indexes only), in order within the connection, not across connections.
         """
         ids = None if connections is None else {c.id for c in connections}
         self.counts = {}
         gen = self._sqlite_messages(ids) if self.storage == 'sqlite3' else \
-            self._mcap_messages(ids)
+            self._mcap_messages(ids, {c.id for c in batch} if batch else None)
         yield from gen
         short = []
         for c in self.connections if connections is None else connections:
