@@ -80,9 +80,9 @@ def test_an_index_that_does_not_tile_its_chunk_is_walked(bag, tmp_path, monkeypa
     data = bytearray(f.read_bytes())
     index = next(r for r in _records(bytes(data)) if r[0] == mcapio.OP_MESSAGE_INDEX)
     _, _, c0, _ = index
-    first_offset = c0 + 2 + 4 + 8  # channel id, byte length, then (log time, offset)
-    struct.pack_into('<Q', data, first_offset, struct.unpack_from('<Q', data, first_offset)[0]
-                     + 1)
+    # channel id, byte length, then (log time, offset) pairs: the second message's offset
+    at = c0 + 2 + 4 + 16 + 8
+    struct.pack_into('<Q', data, at, struct.unpack_from('<Q', data, at)[0] + 1)
     bad = tmp_path / 'bad'
     bad.mkdir()
     (bad / f.name).write_bytes(bytes(data))
