@@ -2,7 +2,7 @@
 Benchmark of the bags' crash safety, losslessness and size limits (issue #14).
 
     PYTHONPATH=. python test/benchmarks/bench_bags.py kill-record [--rates 1000 4000]
-    PYTHONPATH=. python test/benchmarks/bench_bags.py kill-scenario [--after 3]
+    PYTHONPATH=. python test/benchmarks/bench_bags.py kill-scenario [--after 3] [--processes]
     PYTHONPATH=. python test/benchmarks/bench_bags.py processes [--runs 10]
     PYTHONPATH=. python test/benchmarks/bench_bags.py big [--messages 1000000]
 
@@ -15,14 +15,17 @@ kill-scenario: docking_scenario --bag in a child process that mirrors, in a shar
 memory page, the sim time of the latest odometry its harness received (the plant
 publishes one of each lockstep topic per step); SIGKILL after --after wall seconds.
 Published = the steps up to that sim time; recovered = the bag's cmd/wrench count.
+--processes: the nodes as processes (their publications tapped into the harness's bag,
+ros/tap; they die with the harness).
 
 processes: docking_scenario --processes --bag on paper.yaml, then docking_evaluate
 --expect-identical on the bag, --runs times; the in-process run is the baseline.
 
 big: a 1M-message bag (closed loop at 1 kHz, our writer); docking_evaluate,
 docking_replay (--rate 1e6, no subscriber) and docking_plot as child processes, each
-with its peak RSS (ru_maxrss) and wall time. The baseline is reading every message
-raw with no decoding.
+with its peak RSS (ru_maxrss), wall time and CPU time (user + system: what the tool
+costs whatever the load). The baseline is reading every message raw with no
+decoding, one at a time (Bag.messages), in the same run.
 """
 
 import argparse
@@ -140,7 +143,8 @@ def kill_scenario(args):
             bag = tmp / f'scenario_{storage}_{run}'
             t0 = time.monotonic()
             proc = subprocess.Popen([sys.executable, '-c', _SCENARIO_CHILD, str(page_file),
-                                     '--bag', str(bag), '--storage', storage],
+                                     '--bag', str(bag), '--storage', storage]
+                                    + (['--processes'] if args.processes else []),
                                     env=_env(args.domain), stdout=subprocess.DEVNULL,
                                     stderr=subprocess.PIPE, text=True)
             with open(page_file, 'r+b') as f:
@@ -191,7 +195,8 @@ def processes(args):
                           'sim/usbl_ready') and n != steps}
         name = 'in-process (baseline)' if run < 0 else f'processes run {run}'
         ok += run >= 0 and bool(out.get('identical'))
-        print(f'{name:22s}: {wall:5.1f} s, identical: {out.get("identical")}, steps '
+        print(f'{name:22s}: {wall:5.1f} s (load {os.getloadavg()[0]:.1f}), identical: '
+              f'{out.get("identical")}, steps '
               f'{out.get("steps")}, every lockstep topic has {steps} messages'
               + (f' except {short}' if short else ''), flush=True)
     print(f'identical: true in {ok} of {args.runs} --processes runs')
@@ -235,13 +240,15 @@ def big(args):
             r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
             wall = time.perf_counter() - t0
-            rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-            print(f'{wall:.2f} {rss:.0f} {r.returncode}')
+            ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+            print(f'{wall:.2f} {ru.ru_maxrss / 1024:.0f} {r.returncode} '
+                  f'{ru.ru_utime + ru.ru_stime:.2f}')
             sys.stderr.write(r.stderr[-300:])
         """), *cmd]
         r = subprocess.run(wrapped, env=env, capture_output=True, text=True)
-        wall, rss, code = r.stdout.split()
-        print(f'{name:22s}: {float(wall):6.2f} s wall, peak RSS {float(rss):5.0f} MB, exit {code}'
+        wall, rss, code, cpu = r.stdout.split()
+        print(f'{name:22s}: {float(wall):6.2f} s wall, {float(cpu):6.2f} s CPU, peak RSS '
+              f'{float(rss):5.0f} MB, exit {code}, load {os.getloadavg()[0]:.1f}'
               + (f'  [{r.stderr.strip()[-120:]}]' if code != '0' else ''), flush=True)
 
 
@@ -256,6 +263,7 @@ def main():
     p.add_argument('--runs', type=int, default=None)
     p.add_argument('--messages', type=int, default=1_000_000)
     p.add_argument('--bag', help='big: use this bag instead of writing one')
+    p.add_argument('--processes', action='store_true', help='kill-scenario: nodes as processes')
     p.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '0')))
     args = p.parse_args()
     if args.runs is None:
