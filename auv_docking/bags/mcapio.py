@@ -292,7 +292,7 @@ class Batch:
     __slots__ = ('times', 'payloads')
 
     def __init__(self, times, payloads):
-        """times: (n,) int64 log times [ns]; payloads: (n, size) uint8, the CDR bytes."""
+        """Hold times: (n,) int64 log times [ns]; payloads: (n, size) uint8, the CDR bytes."""
         self.times, self.payloads = times, payloads
 
     def __len__(self):
