@@ -190,15 +190,17 @@ def processes(args):
         out = json.loads(e.stdout) if e.stdout else {}
         counts, _ = _count(bag)
         steps = counts.get('docking/errors', 0)
-        short = {t: steps - n for t, n in counts.items()
-                 if t in ('usbl/left', 'usbl/right', 'nav/twist', 'cmd/wrench',
-                          'sim/usbl_ready') and n != steps}
+        lockstep = ('usbl/left', 'usbl/right', 'nav/twist', 'cmd/wrench', 'sim/usbl_ready')
+        # fewer than the steps is loss; more is the final odometry's step and resent steps
+        short = {t: steps - n for t, n in counts.items() if t in lockstep and n < steps}
+        extra = {t: n - steps for t, n in counts.items() if t in lockstep and n > steps}
         name = 'in-process (baseline)' if run < 0 else f'processes run {run}'
         ok += run >= 0 and bool(out.get('identical'))
         print(f'{name:22s}: {wall:5.1f} s (load {os.getloadavg()[0]:.1f}), identical: '
               f'{out.get("identical")}, steps '
-              f'{out.get("steps")}, every lockstep topic has {steps} messages'
-              + (f' except {short}' if short else ''), flush=True)
+              f'{out.get("steps")}, docking/errors {steps}, '
+              + (f'lockstep topics short by {short}' if short else 'no lockstep topic short')
+              + (f', more (final step, resent steps): {extra}' if extra else ''), flush=True)
     print(f'identical: true in {ok} of {args.runs} --processes runs')
 
 
