@@ -23,7 +23,9 @@ if settings is not None:
     # test/benchmarks/mutation.py: a failing example ends the test at once (no shrinking);
     # tests whose examples scale with the profile's max_examples run fewer
     from hypothesis import Phase
+    # and no deadline (a slow example under load is not a failure the mutant caused)
     settings.register_profile('mutation', derandomize=True, database=None, max_examples=30,
+                              deadline=None,
                               phases=[Phase.explicit, Phase.reuse, Phase.generate],
                               report_multiple_bugs=False)
     settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))
