@@ -29,3 +29,25 @@ if settings is not None:
                               phases=[Phase.explicit, Phase.reuse, Phase.generate],
                               report_multiple_bugs=False)
     settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))
+
+# The non-ROS suite is `pytest -m "not ros"` (README, "Running the tests"): no DDS
+# participant, no node, no node process. A test is `ros` when it is marked so itself,
+# or when it is in one of these files, whose helpers start DDS graphs or node
+# processes (ros_util.ros_graph, harness.run_scenario, rclpy Contexts, console scripts
+# with --ros-args); files that only use rclpy.serialization or rclpy.qos are not.
+ROS_FILES = {
+    'test_bags_interop.py', 'test_bags_record.py', 'test_bags_roundtrip.py',
+    'test_bags_tools.py', 'test_ctl.py', 'test_current_nodes.py', 'test_faults_driver.py',
+    'test_faults_processes.py', 'test_lifecycle.py', 'test_markers.py', 'test_node_help.py',
+    'test_nodes.py', 'test_plant_watchdog.py', 'test_robustness_nodes.py',
+    'test_scenario.py', 'test_tools_small.py',
+    'test_usbl_driver_node.py',
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark `ros` every test of ROS_FILES (the others carry their own marks)."""
+    import pytest
+    for item in items:
+        if item.path.name in ROS_FILES:
+            item.add_marker(pytest.mark.ros)
