@@ -586,3 +586,81 @@ def test_usbl_noise_is_held_per_sample_and_covers_t_max():
     assert tuple(noise_row(table, 1e6, 10.0)) == rows[table.shape[0] - 1]
     off = noise_table(PAPER.noise, 10.0)
     assert off.shape == table.shape and not off.any()
+
+
+# ----- the decline (#12): decline_update's rules and controller.decline_step ----------
+
+EST = PAPER.with_values({'estimator.enabled': True})  # decline 0.95, resume 0.85 v_lim
+
+
+def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left():
+    """
+    Check current.decline_update(): decline, commitment, hysteresis, resume, settling.
+
+    v_lim = 0.2 m/s; the hold range is switch_range + hold_margin = 35 m. Fails on:
+    `rng < r_hold` -> `<=` (a decline at exactly 35 m), `switch_range + hold_margin` ->
+    `-`, `was = code == DECLINED` -> `!=`, a resume that does not go back to `left`,
+    the hold point not taken or not kept, the settle time ignored.
+    """
+    from auv_docking.core import current as cur
+    from auv_docking.core import supervisor as sup
+    e, v = EST.estimator, 0.2
+    t_l, t_r = fixes_at(35.0, 0.0)  # exactly 35 m ahead
+    hold = cur.hold_point(t_l, t_r, 35.0)
+    up = cur.decline_update
+    assert up(sup.STAGE1, sup.STAGE1, None, 0.19, 31.0, 35.0, t_l, t_r, 25.0, e, v) == (
+        sup.DECLINED, sup.STAGE1, hold)
+    assert up(sup.HOMING, sup.HOMING, None, -0.19, 31.0, 35.0, t_l, t_r, 25.0, e, v)[:2] == (
+        sup.DECLINED, sup.HOMING)
+    near = fixes_at(34.9, 0.0)
+    assert up(sup.STAGE1, sup.STAGE1, None, 0.5, 31.0, 34.9, *near, 25.0, e, v) == (
+        sup.STAGE1, sup.STAGE1, None)  # committed inside 35 m
+    assert up(sup.STAGE1, sup.STAGE1, None, 0.5, 29.9, 50.0, t_l, t_r, 25.0, e, v) == (
+        sup.STAGE1, sup.STAGE1, None)  # still settling
+    assert up(sup.STAGE1, sup.STAGE1, None, 0.189, 31.0, 50.0, t_l, t_r, 25.0, e, v)[0] == \
+        sup.STAGE1
+    # declined: held while |c| > 0.85 v_lim (even inside 35 m), back to what it left at it
+    p = (3.0, -40.0)
+    assert up(sup.DECLINED, sup.HOMING, p, 0.171, 40.0, 10.0, t_l, t_r, 25.0, e, v) == (
+        sup.DECLINED, sup.HOMING, p)
+    assert up(sup.DECLINED, sup.HOMING, p, 0.17, 40.0, 10.0, t_l, t_r, 25.0, e, v) == (
+        sup.HOMING, sup.HOMING, p)
+
+
+def started_with_current(stage_from, c_x, t_start=0.0):
+    """Return (controller state in stage 1 or homing with current estimate (c_x, 0), t)."""
+    from dataclasses import replace
+    s = EST if stage_from == Stage.STAGE1 else EST.with_values({'approach.mode': 'anywhere'})
+    cs = controller.initial_state(s, started=True)
+    assert cs.sup.stage == stage_from
+    cs = replace(cs, cur=(40.0, 1.0, 0.0, c_x, 0.0, 1.0, 0.0, 0.0, 0.0, t_start))
+    return cs, s
+
+
+@pytest.mark.parametrize('stage_from', [Stage.STAGE1, Stage.HOMING])
+def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stage_from):
+    """
+    Check controller.decline_step(): declined with reason and hold, then resumed.
+
+    The cross-track estimate (station x) 0.19 m/s >= 0.95 x 0.2 m/s, 50 m out, the
+    estimator running for 40 s: declined (reason current_exceeds_authority, the stage
+    left and the hold point kept); at 0.1 m/s it resumes that stage. Stage 2 is never
+    declined. Fails on: the stage filter's `not in` -> `in`, the resume not to
+    `declined_from`, `t - cs.cur[9]` -> `+` (t_start 30 s: 10 s run, still settling).
+    """
+    from dataclasses import replace
+    from auv_docking.core import current as cur
+    m = Measurement(*fixes_at(50.0, 0.0), 1.0, 0.0, 0.0)
+    v_lim = cur.authority_limit(EST.vehicle, EST.actuation)
+    cs, s = started_with_current(stage_from, 0.95 * v_lim + 1e-3)
+    d = controller.decline_step(cs, m, 40.0, s)
+    assert d.sup.stage == Stage.DECLINED and d.declined_from == stage_from
+    assert d.sup.reason.startswith(cur.REASON) and d.hold == cur.hold_point(
+        m.t_l, m.t_r, 35.0)
+    back = controller.decline_step(replace(d, cur=cs.cur[:3] + (0.1,) + cs.cur[4:]), m,
+                                   41.0, s)
+    assert back.sup.stage == stage_from and back.sup.reason.startswith('resumed')
+    late, _ = started_with_current(stage_from, 0.95 * v_lim + 1e-3, t_start=30.0)
+    assert controller.decline_step(late, m, 40.0, s) == late  # settling: 10 s < 30 s
+    s2 = replace(cs, sup=replace(cs.sup, stage=Stage.STAGE2))
+    assert controller.decline_step(s2, m, 40.0, s) is s2

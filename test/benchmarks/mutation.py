@@ -56,7 +56,8 @@ STAMPS = ['test/test_faults_stamps.py::' + t for t in (
     'test_the_velocity_history_is_bounded_by_count',
     'test_the_tolerance_cannot_outlast_the_timeouts')]
 CURRENT = 'test/test_current_core.py'
-PARSERS = ['test/test_usbl_parsers.py', 'test/test_usbl_body_fixes.py']
+PARSERS = ['test/test_usbl_parser_edges.py', 'test/test_usbl_parsers.py',
+           'test/test_usbl_body_fixes.py']
 NOT_ROS = ('not qos and not replay and not recorder and not invalid_parameter and not '
            'real_usbl and not blackout')
 # module -> (its file, the fast non-ROS tests that cover it, pytest -k or None,
@@ -82,11 +83,12 @@ MODULES = {
     'qosmap': ('auv_docking/bags/qosmap.py', [SAFETY], 'qos or replay or recorder', None),
     'psimssb': ('auv_docking/drivers/psimssb.py', PARSERS, None, None),
     'usbllong': ('auv_docking/drivers/usbllong.py', PARSERS, None, None),
-    # the decline of #12: its decision in the controller and its limit
-    'decline': ('auv_docking/core/controller.py', [SAFETY, CURRENT],
+    # the decline of #12: its decision in the controller, its rules and the limit
+    'decline': ('auv_docking/core/controller.py', [EDGES, SAFETY, CURRENT],
                 'declin or decide or authority', ('decline_step',)),
-    'authority': ('auv_docking/core/current.py', [SAFETY, CURRENT],
-                  'declin or decide or authority', ('authority_limit', 'decide')),
+    'current': ('auv_docking/core/current.py', [EDGES, SAFETY, CURRENT],
+                'declin or decide or authority or hold_point',
+                ('authority_limit', 'decide', 'decline_update')),
 }
 
 PRELOAD = ('numpy', 'numba', 'numba.extending', 'hypothesis', 'hypothesis.strategies',
@@ -135,6 +137,19 @@ EQUIVALENT = {
         't1 == t0 returned earlier (|t1 - t0| < TIME_EPS): the two differ only there',
     ('fixes', 'while len(self.vel) > 2 and self.vel[1][0] < t - HISTORY_S:', '> -> >='):
         'with two samples vel[1] is the one just added at t, never older than t - HISTORY_S',
+    ('psimssb', '@dataclass(frozen=True)', 'True -> False'):
+        'frozen only makes an assignment to a field raise; no code assigns to a config field',
+    ('usbllong', '@dataclass(frozen=True)', 'True -> False'):
+        'frozen only makes an assignment to a field raise; no code assigns to a config field',
+    ('psimssb', 'if star >= 0:', '>= -> >'):
+        'the sentence starts with PSIMSSB (its header was found), so * is never at index 0',
+    ('psimssb', 'if star >= 0:', '0 -> 1'):
+        'the sentence starts with PSIMSSB (its header was found), so * is never at index 0',
+    ('psimssb', "raise ParseError('truncated' if len(f) < N_FIELDS else 'garbage', "
+                "f'{len(f)} fields')", '< -> <='):
+        'reached only when len(f) != N_FIELDS: the two differ only at len(f) == N_FIELDS',
+    ('usbllong', "reason = 'truncated' if len(tokens) < N_TOKENS else 'garbage'", '< -> <='):
+        'reached only when len(tokens) != N_TOKENS: they differ only at equality',
     ('usbl', 'n = int(math.ceil(t_max * noise.rate_hz)) + 2', '2 -> 3'):
         'one spare row more at the end of the noise table: never read for t <= t_max',
 }
