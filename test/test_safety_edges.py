@@ -17,7 +17,7 @@ from auv_docking.core.runtime import ControllerRuntime
 from auv_docking.core.supervisor import Stage
 from auv_docking.core.usbl import Measurement
 import pytest
-from test_safety_core import BASE, body_fixes, feed, PAPER, started
+from test_safety_core import BASE, body_fixes, feed, PAPER, started, still_tracker
 
 # Body-frame fixes (a, b + 1), (a, b - 1) of the paper's station (L_t = 2 m) give exactly
 # l_x = a, l_y = b (core.stage2.distances: l_x = (t_l,y t_r,x - t_l,x t_r,y) / L_t,
@@ -600,7 +600,8 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
     v_lim = 0.2 m/s; the hold range is switch_range + hold_margin = 35 m. Fails on:
     `rng < r_hold` -> `<=` (a decline at exactly 35 m), `switch_range + hold_margin` ->
     `-`, `was = code == DECLINED` -> `!=`, a resume that does not go back to `left`,
-    the hold point not taken or not kept, the settle time ignored.
+    the hold point not taken or not kept, the settle time ignored, `t_run <
+    settle_time` -> `<=`.
     """
     from auv_docking.core import current as cur
     from auv_docking.core import supervisor as sup
@@ -617,6 +618,8 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
         sup.STAGE1, sup.STAGE1, None)  # committed inside 35 m
     assert up(sup.STAGE1, sup.STAGE1, None, 0.5, 29.9, 50.0, t_l, t_r, 25.0, e, v) == (
         sup.STAGE1, sup.STAGE1, None)  # still settling
+    assert up(sup.STAGE1, sup.STAGE1, None, 0.5, 30.0, 50.0, t_l, t_r, 25.0, e, v)[0] == \
+        sup.DECLINED  # settled at settle_time exactly
     assert up(sup.STAGE1, sup.STAGE1, None, 0.189, 31.0, 50.0, t_l, t_r, 25.0, e, v)[0] == \
         sup.STAGE1
     # declined: held while |c| > 0.85 v_lim (even inside 35 m), back to what it left at it
@@ -664,3 +667,33 @@ def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stag
     assert controller.decline_step(late, m, 40.0, s) == late  # settling: 10 s < 30 s
     s2 = replace(cs, sup=replace(cs.sup, stage=Stage.STAGE2))
     assert controller.decline_step(s2, m, 40.0, s) is s2
+
+
+def test_declin_authority_limit_of_a_linear_sway_damping():
+    """
+    Check v_lim = tau_v_max / D_v without quadratic damping, inf without any damping.
+
+    Fails on: `veh.D_v > 0.0` -> `>=` (ZeroDivisionError at D_v = 0) and 0.0 -> 1.0
+    (inf at D_v = 0.5).
+    """
+    from auv_docking.core.current import authority_limit
+    for d_v, want in ((346.0, 100.0 / 346.0), (0.5, 200.0), (0.0, math.inf)):
+        veh = PAPER.with_values({'vehicle.D_vv': 0.0, 'vehicle.D_v': d_v}).vehicle
+        assert authority_limit(veh, PAPER.actuation) == want
+
+
+def test_fixes_gate_below_one_metre_and_its_age_below_one_second():
+    """
+    Check a 0.5 m gate gates, and the growth counts the age as it is below 1 s.
+
+    gate 3 m + 1 m/s x 0.5 s = 3.5 m: a fix 3.6 m from its prediction after 0.5 s is
+    gated (with the age taken as at least 1 s it would be let through). Fails on:
+    `par.gate > 0.0` -> `> 1.0`, `max(t_m - t_fix, 0.0)` -> `max(..., 1.0)`.
+    """
+    small = still_tracker(gate=0.5, gate_growth=0.0)
+    small.add_fix('left', 0.0, (10.0, 1.0))
+    assert small.add_fix('left', 0.1, (10.6, 1.0)) == 'gated'
+    tr = still_tracker(gate=3.0, gate_growth=1.0)
+    tr.add_fix('left', 0.0, (10.0, 1.0))
+    assert tr.add_fix('left', 0.5, (13.6, 1.0)) == 'gated'
+    assert tr.add_fix('left', 0.5, (13.4, 1.0)) is None

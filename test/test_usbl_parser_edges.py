@@ -221,7 +221,7 @@ def test_usbllong_prefix_and_other_notifications():
     body = evo(at=False)
     no_len = '+++AT:' + body
     assert evo_rejected(no_len) == ('garbage', f'bad AT prefix {no_len[:16]!r}')
-    assert evo_rejected('+++AT:12x:' + body)[0] == 'garbage'
+    assert evo_rejected('+++AT:12x:' + body)[1].startswith('bad AT prefix')
     assert evo_rejected('+++AT:9:RECVSTART') == ('not_a_fix', 'RECVSTART')
     assert evo_rejected('+++AT:29:DELIVEREDIM,1,2,3,4,5,6,7,8,9')[1] == 'DELIVEREDIM,1,2,'
     assert evo_rejected('+++AT:9:recvstart')[0] == 'garbage'  # not a keyword

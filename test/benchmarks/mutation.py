@@ -150,6 +150,10 @@ EQUIVALENT = {
         'reached only when len(f) != N_FIELDS: the two differ only at len(f) == N_FIELDS',
     ('usbllong', "reason = 'truncated' if len(tokens) < N_TOKENS else 'garbage'", '< -> <='):
         'reached only when len(tokens) != N_TOKENS: they differ only at equality',
+    ('usbllong', "if payload[:1].isalpha() and payload.split(',', 1)[0].isupper():",
+     '1 -> 2'):
+        "split(',', 2)[0] is split(',', 1)[0] (the other 1 -> 2, payload[:2], is killed: "
+        'both are listed under this key, the killed one as killed)',
     ('usbl', 'n = int(math.ceil(t_max * noise.rate_hz)) + 2', '2 -> 3'):
         'one spare row more at the end of the noise table: never read for t <= t_max',
 }
