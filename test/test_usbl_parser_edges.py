@@ -120,8 +120,8 @@ def test_psimssb_rejection_details_name_the_cause():
     generic status message instead), `f[3] == 'V'` -> `f[4]`, `ParseError('error_code',
     f[4])` -> `f[5]`, `line[:12]` -> `line[:13]` of not_a_fix.
     """
-    assert rejected(fix_of(status='V', err='NRy')) == ('status_invalid',
-                                                        "status V, error code 'NRy'")
+    status_v = ('status_invalid', "status V, error code 'NRy'")
+    assert rejected(fix_of(status='V', err='NRy')) == status_v
     assert rejected(fix_of(err='NRy')) == ('error_code', 'NRy')
     gga = '$GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,*47'
     assert rejected(gga) == ('not_a_fix', '$GPGGA,12351')
@@ -172,9 +172,10 @@ def evo_rejected(line, config=None):
 
 def test_usbllong_limits_are_inclusive():
     """
-    Check each limit at its value: range 10 km, angles one turn + 1e-6 rad, accuracy 0,
-    integrity = min_integrity, propagation 0 us, measurement time 1 ms after "now",
-    times 0.
+    Check each limit at its value: the limit is taken, as documented.
+
+    Range 10 km, angles one turn + 1e-6 rad, accuracy 0, integrity = min_integrity,
+    propagation 0 us, measurement time 1 ms after "now", times 0.
 
     Fails on: `> limit` -> `>=`, _ANGLE_LIMIT's `+` -> `-`, `accuracy < 0.0` -> `<=`,
     `integrity < min_integrity` -> `<=`, `0.0 <= prop_us` -> `<`, the time checks'
