@@ -138,8 +138,9 @@ class _Monitor(Node):
             self.recorder.on_write = self._on_recorded
         self.create_subscription(DiagnosticStatus, 'docking/state', self.on_state, qos.LATCHED)
         self.start_client = self.create_client(Trigger, 'docking/start')
-        from lifecycle_msgs.srv import ChangeState
+        from lifecycle_msgs.srv import ChangeState, GetState
         self.lifecycle = self.create_client(ChangeState, 'docking_controller/change_state')
+        self.lifecycle_state = self.create_client(GetState, 'docking_controller/get_state')
 
     def on_state(self, msg):
         self.state = state_of(msg)
@@ -561,8 +562,11 @@ def _bring_up(executor, monitor, graph, stop):
     every run goes through the transitions over DDS.
     """
     from lifecycle_msgs.srv import ChangeState
-    _spin_until(executor, lambda: _check(graph) or monitor.lifecycle.service_is_ready(), 60.0,
-                'the docking_controller lifecycle services', stop)
+    state = _live_lifecycle_state(executor, monitor, graph, stop)
+    if state != 'unconfigured':  # started with autoactivate false: someone else's node
+        raise HarnessError(f'a docking_controller on ROS_DOMAIN_ID '
+                           f'{os.environ.get("ROS_DOMAIN_ID", "0")} is {state}, not '
+                           f'unconfigured: another graph on this domain?')
     for label in ('configure', 'activate'):
         req = ChangeState.Request()
         req.transition.label = label
@@ -570,6 +574,45 @@ def _bring_up(executor, monitor, graph, stop):
         _spin_until(executor, fut.done, 30.0, f'docking_controller {label}', stop)
         if not fut.result().success:
             raise HarnessError(f'docking_controller refused {label} (see its log)')
+
+
+GET_STATE_RESEND_S = 1.0  # [s] a get_state not answered by then is sent again
+
+
+def _live_lifecycle_state(executor, monitor, graph, stop) -> str:
+    """
+    Return the lifecycle state label answered by a live docking_controller (issue 15).
+
+    A matched change_state server need not be the new controller's: a lifecycle node
+    destroyed but not yet collected (rclpy kept its state machine, and with it the
+    node and its services, until garbage collection: an earlier in-process run of this
+    process) or a hung one stays in the graph and never answers, and a request sent
+    before the new node's server matched is lost (volatile). So get_state is asked,
+    and asked again every GET_STATE_RESEND_S, until one is answered: only a live node
+    answers. Its change_state endpoints are then matched too: the node creates them
+    before get_state's, and DDS discovery announces a participant's endpoints in
+    order on one reliable channel.
+    """
+    from lifecycle_msgs.srv import GetState
+    client = monitor.lifecycle_state
+    sent = []  # (monotonic time, future), every request so far: any answer will do
+
+    def answered():
+        if any(fut.done() for _, fut in sent):
+            return True
+        now = time.monotonic()
+        if client.service_is_ready() and (not sent or now - sent[-1][0] >= GET_STATE_RESEND_S):
+            sent.append((now, client.call_async(GetState.Request())))
+        return False
+    try:
+        _spin_until(executor, lambda: _check(graph) or answered(), 60.0,
+                    'the docking_controller lifecycle services', stop)
+    finally:
+        for _, fut in sent:
+            if not fut.done():
+                client.remove_pending_request(fut)
+    fut = next(fut for _, fut in sent if fut.done())
+    return fut.result().current_state.label
 
 
 def _stop_on_signals(stop: dict):

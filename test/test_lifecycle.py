@@ -9,8 +9,10 @@ from auv_docking.ros import convert, qos
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from lifecycle_msgs.srv import ChangeState, GetState
 import pytest
+import rclpy
+from rclpy.context import Context
 from rclpy.node import Node
-from ros_util import call, collector, ros_graph, wait_until
+from ros_util import call, collector, next_domain_id, ros_graph, wait_until
 from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.ros
@@ -140,3 +142,31 @@ def test_driver_cleanup_releases_the_transport():
         conn.close()
         assert lc.change('shutdown') and lc.state() == 'finalized'
     srv.close()
+
+
+def test_a_destroyed_managed_node_leaves_the_graph():
+    """
+    Check a destroyed controller's node and lifecycle services leave the graph (issue 15).
+
+    rclpy's LifecycleNode.destroy_node left its state machine, and with it the node and
+    ~/change_state, to the garbage collector; the test holds the node object, as the
+    harness's Graph did between runs. Broken on purpose once: without the state
+    machine's destruction in ManagedNode.destroy_node the node was still in the graph,
+    its get_state matched, after 10 s.
+    """
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=next_domain_id())
+    try:
+        ctrl = DockingController(context=ctx, cli_args=[
+            '--ros-args', '-p', 'autoactivate:=false'])
+        probe = Node('probe', context=ctx)
+        get = probe.create_client(GetState, 'docking_controller/get_state')
+        wait_until(get.service_is_ready, 10.0, 'docking_controller/get_state')
+        ctrl.destroy_node()
+        names = lambda: [n for n, _ in probe.get_node_names_and_namespaces()]  # noqa: E731
+        wait_until(lambda: 'docking_controller' not in names() and not get.service_is_ready(),
+                   10.0, 'the destroyed controller to leave the graph')
+        assert ctrl is not None  # held to the end: the garbage collector plays no part
+        probe.destroy_node()
+    finally:
+        ctx.try_shutdown()

@@ -60,6 +60,71 @@ def test_same_config_and_seed_give_the_same_run_twice():
     assert a['t_switch'] is not None
 
 
+def test_processes_run_after_an_in_process_run_on_the_same_domain():
+    """
+    Check an in-process run then a processes run, one Python process, one ROS domain.
+
+    Issue 15: the second run timed out at 'docking_controller configure': the first
+    run's destroyed controller kept its lifecycle services in the graph (rclpy left its
+    state machine to the garbage collector) and the harness's configure went to that
+    server before the new node's had matched. Broken on purpose once: with neither the
+    state machine's destruction (ros/managed.py) nor the harness's get_state handshake,
+    this run timed out at configure; with either one alone it passed.
+    """
+    did = next_domain_id()
+    s = paper('sim.t_max=2.0')
+    first = run_scenario(s, domain_id=did, wall_timeout_s=120.0)
+    second = run_scenario(s, processes=True, domain_id=did, wall_timeout_s=120.0)
+    assert first['t_end'] == pytest.approx(2.0) and second['t_end'] == pytest.approx(2.0)
+    assert first['steps'] == second['steps'] == pytest.approx(2.0 / PERIOD + 1, abs=1)
+
+
+def test_the_harness_configures_the_live_controller_not_a_hung_one():
+    """
+    Check the harness waits for an answer of the new controller, not a matched server.
+
+    A hung docking_controller (a lifecycle node of another context on the same domain,
+    never spun: its ~/change_state is matched and never answers) stands for a stale
+    server. Broken on purpose once: with the harness calling configure as soon as
+    change_state was ready (before the get_state handshake), the run timed out at
+    'docking_controller configure'.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.lifecycle import LifecycleNode
+    did = next_domain_id()
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=did)
+    try:
+        hung = LifecycleNode('docking_controller', context=ctx)
+        summ = run_scenario(paper('sim.t_max=2.0'), processes=True, domain_id=did,
+                            wall_timeout_s=120.0)
+        assert summ['t_end'] == pytest.approx(2.0)
+        hung.destroy_node()
+    finally:
+        ctx.try_shutdown()
+
+
+def test_a_controller_already_active_on_the_domain_is_an_error():
+    """
+    Check a run on a domain where another graph's controller is active ends in one error.
+
+    The harness starts its controller unconfigured; a docking_controller that answers
+    get_state with another state belongs to someone else. Broken on purpose once:
+    without the state check the harness drove the other node (configure refused from
+    active) and failed with 'refused configure' instead, naming no cause.
+    """
+    from auv_docking.harness import HarnessError
+    from auv_docking.nodes.docking_controller import DockingController
+    from ros_util import ros_graph
+    did = next_domain_id()
+    with ros_graph(did) as (ctx, add):
+        add(DockingController(context=ctx, cli_args=['--ros-args']))
+        with pytest.raises(HarnessError, match='is active, not unconfigured: another graph'):
+            run_scenario(paper('sim.t_max=2.0'), processes=True, domain_id=did,
+                         wall_timeout_s=120.0)
+
+
 def test_bag_holds_every_topic_with_types_and_counts(tmp_path):
     """Check the recorded bag: all graph topics, their types, consistent counts."""
     bag = tmp_path / 'bag'

@@ -42,6 +42,19 @@ class ManagedNode(LifecycleNode):
         self._owned = []  # (destroy function, entity) made by configure, released in order
         self._starting = False
 
+    def destroy_node(self):
+        """
+        Destroy the node, its lifecycle state machine included, so that it leaves the graph.
+
+        rclpy's LifecycleNode.destroy_node leaves the state machine, which holds the rcl
+        node and the lifecycle services, to the garbage collector: until then the
+        destroyed node and its ~/change_state stay in the graph, matched by clients of a
+        later node of the same name (issue 15: the harness's next run timed out at
+        configure).
+        """
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+
     def own(self, entity, destroy=None):
         """Keep an entity configure made, to destroy it on release; return it."""
         self._owned.append((destroy or self._destroyer(entity), entity))

@@ -26,7 +26,8 @@ def main():
     ap.add_argument('--bag', action='store_true', help='also record a bag (in a temp dir)')
     ap.add_argument('--modes', default='inprocess,processes')
     ap.add_argument('--domain', type=int, default=90,
-                    help='first ROS_DOMAIN_ID; runs use this and the next nine')
+                    help='first ROS_DOMAIN_ID; runs use this and the next four (both modes: '
+                         'issue 15 fixed the stale lifecycle server of an in-process run)')
     args = ap.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     sets = ['sim.control_rate_hz=100.0', 'sim.continuous=false', f'sim.t_max={args.t_max}']
@@ -36,16 +37,13 @@ def main():
     wall = time.perf_counter() - t0
     print(f'baseline offline ZOH 100 Hz : {ref["t_end"] / wall:8.1f} x real time '
           f'({ref["t_end"]:.1f} s simulated in {wall:.2f} s)')
-    for m, mode in enumerate(args.modes.split(',')):
+    for mode in args.modes.split(','):
         for k in range(args.runs):
             bag = None
             if args.bag:
                 bag = os.path.join(tempfile.mkdtemp(), 'bag')
             summ = run_scenario(s, bag=bag, processes=(mode == 'processes'),
-                                # a domain per mode: a processes-mode run on the domain
-                                # of an in-process run of this process timed out at the
-                                # controller's configure (a stale lifecycle service, likely)
-                                domain_id=args.domain + 5 * m + k % 5)
+                                domain_id=args.domain + k % 5)
             print(f'{mode:12s} run {k + 1}{" +bag" if bag else "     "}   : '
                   f'{summ["rtf"]:8.1f} x real time ({summ["t_end"]:.1f} s simulated in '
                   f'{summ["wall_time_s"]:.2f} s, {summ["steps"]} steps, '
