@@ -184,22 +184,31 @@ def _connect(d, scheduler, local, timeout):
     if (scheduler is None) == (local < 1):
         raise ValueError('give either a scheduler address or a number of local workers')
     where = f'scheduler {scheduler}' if scheduler else f'LocalCluster of {local}'
-    log = logging.getLogger('distributed')
-    level = log.level
-    log.setLevel(logging.CRITICAL)  # its tracebacks on a lost connection: ours is one line
+    restore = _silence_distributed()  # its tracebacks on a lost connection: ours is one line
     cluster = client = None
     try:
         if local:
-            cluster = d.LocalCluster(n_workers=local, threads_per_worker=1, processes=True,
-                                     host='127.0.0.1', dashboard_address=None,
-                                     silence_logs=logging.ERROR)
+            import dask
+            with dask.config.set({'distributed.worker.preload': [__name__]}):  # dask_setup
+                # no dashboard; the scheduler's HTTP server (health, metrics) on a free
+                # port: on its default 8787, taken by another cluster, it warned on stderr
+                cluster = d.LocalCluster(n_workers=local, threads_per_worker=1,
+                                         processes=True, host='127.0.0.1',
+                                         dashboard_address=None,
+                                         scheduler_kwargs={'dashboard_address':
+                                                           '127.0.0.1:0'},
+                                         silence_logs=logging.CRITICAL)
             client = d.Client(cluster, timeout=timeout)
         else:
             client = d.Client(scheduler, timeout=timeout)
-    except (OSError, TimeoutError) as e:
+    except BaseException as e:  # a Ctrl-C too: no cluster left behind
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
-        log.setLevel(level)
+        restore()
+        if not isinstance(e, (OSError, TimeoutError)):
+            raise
         raise ClusterError(f'{where}: {str(e).splitlines()[0] if str(e) else type(e).__name__}'
                            ) from None
     try:
@@ -208,4 +217,41 @@ def _connect(d, scheduler, local, timeout):
         client.close()
         if cluster is not None:
             cluster.close()
-        log.setLevel(level)
+        restore()
+
+
+def dask_setup(worker):
+    """
+    Preload of a LocalCluster's workers: ignore SIGINT (a terminal's Ctrl-C).
+
+    A terminal's Ctrl-C goes to the whole process group, the LocalCluster's worker
+    processes included: each died of it with a KeyboardInterrupt traceback (and the
+    nanny's heartbeat errors) beside the tool's one line. The tool alone takes it and
+    stops them; a worker whose parent is gone exits by itself (distributed's parent
+    pipe). Run by distributed in each worker process at its start, restarts included
+    (`distributed.worker.preload`, set for the LocalCluster only).
+    """
+    import signal
+    import threading
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _silence_distributed():
+    """
+    Silence distributed's loggers (below CRITICAL); return a function that restores them.
+
+    Its logging config gives some loggers a level of their own (distributed.client:
+    warning), which the parent's level does not reach: a lost scheduler printed the
+    client's reconnect traceback, or 'Failed to reconnect', beside our one line.
+    """
+    names = ['distributed'] + [n for n in logging.root.manager.loggerDict
+                               if n.startswith('distributed.')]
+    levels = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL)
+
+    def restore():
+        for n, level in levels.items():
+            logging.getLogger(n).setLevel(level)
+    return restore

@@ -3,9 +3,12 @@
 import functools
 import json
 import os
+from pathlib import Path
 import signal
 import socket
+import subprocess
 import sys
+import time
 import uuid
 
 from auv_docking import cluster
@@ -285,3 +288,264 @@ def test_cli_summarize_bad_file(capsys, tmp_path, content):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(p) in err[0]
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _session_members(sid: int) -> list:
+    """Return the pids of live processes in session sid (Linux /proc), zombies excluded."""
+    found = []
+    for d in Path('/proc').iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            fields = (d / 'stat').read_text().rpartition(')')[2].split()
+        except OSError:  # gone meanwhile
+            continue
+        if int(fields[3]) == sid and fields[0] != 'Z':  # fields: state ppid pgrp session
+            found.append(int(d.name))
+    return found
+
+
+def wait_until(predicate, timeout: float, what: str, poll: float = 0.05):
+    """Wait until predicate() is true, or fail after timeout [s]; poll every `poll` s."""
+    import threading
+    ev = threading.Event()
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+        ev.wait(poll)
+
+
+@pytest.mark.skipif(not Path('/proc/self/stat').exists(), reason='needs Linux /proc')
+def test_cli_scheduler_lost_mid_campaign(tmp_path):
+    """
+    Kill the scheduler mid-campaign: one error line, exit 2, no traceback, hang or orphan.
+
+    `dask scheduler` and one `dask worker` as processes; docking_montecarlo --scheduler
+    as a process in a session of its own. The kill (SIGKILL) waits on progress, not on
+    time: the test's own client watches the scheduler until the tool has received and
+    released at least one of the campaign's tasks while others are still left. Then the
+    tool must end within 60 s with exactly `error: lost the connection to scheduler
+    ... mid-campaign`, exit 2, nothing on stdout, and no process left in its session.
+    It failed when written: a second line, distributed.client's own 'Failed to reconnect
+    to scheduler after 30.00 seconds' (a logger with a level of its own, which the
+    silenced parent did not reach; by hand it was the client's reconnect traceback).
+    Broken on purpose once (DaskExecutor._result not recognising the lost connection):
+    the line was 'task ... failed: FutureCancelledError: ...' and the match failed.
+    """
+    from distributed import Client
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED='1')
+    sched_file = tmp_path / 'scheduler.json'
+    dask = [sys.executable, '-m', 'distributed.cli.dask_scheduler']
+    procs = []
+
+    def start(cmd, log):
+        procs.append(subprocess.Popen(cmd, env=env, cwd=tmp_path, start_new_session=True,
+                                      stdout=open(tmp_path / log, 'w'),
+                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL))
+        return procs[-1]
+    try:
+        scheduler = start(dask + ['--host', '127.0.0.1', '--port', '0', '--no-dashboard',
+                                  '--scheduler-file', str(sched_file)], 'scheduler.log')
+        wait_until(lambda: sched_file.is_file() and sched_file.stat().st_size > 0
+                   or scheduler.poll() is not None, 60.0, 'the scheduler file')
+        assert scheduler.poll() is None, (tmp_path / 'scheduler.log').read_text()
+        address = json.loads(sched_file.read_text())['address']
+        start([sys.executable, '-m', 'distributed.cli.dask_worker', '--scheduler-file',
+               str(sched_file), '--nthreads', '1', '--no-nanny', '--no-dashboard'],
+              'worker.log')
+        runs, chunk = 400, 2
+        tool = subprocess.Popen(
+            [sys.executable, '-m', 'auv_docking.tools.montecarlo', '--config', CFG,
+             '--set', SETS[0], '--runs', str(runs), '--seed', str(SEED), '--chunk',
+             str(chunk), '--scheduler', address, '--timeout', '30'],
+            env=env, cwd=tmp_path, start_new_session=True, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+        procs.append(tool)
+
+        def tasks_left(dask_scheduler):  # nested: cloudpickle sends it by value
+            return sum(1 for k in dask_scheduler.tasks if str(k).startswith('auv_docking-'))
+        with Client(address, timeout=30) as watcher:
+            seen = {'max': 0, 'left': 0}
+
+            def progressed():
+                left = watcher.run_on_scheduler(tasks_left)
+                seen['max'], seen['left'] = max(seen['max'], left), left
+                assert tool.poll() is None, tool.communicate()
+                return seen['max'] == runs // chunk and 0 < left < seen['max']
+            wait_until(progressed, 180.0, 'the campaign to finish a task')
+        scheduler.kill()  # the scheduler lost mid-campaign: its tasks still left
+        t_kill = time.monotonic()
+        try:
+            out, err = tool.communicate(timeout=60.0)
+        except subprocess.TimeoutExpired:
+            pytest.fail('docking_montecarlo still running 60 s after the scheduler died')
+        lines = err.strip().splitlines()
+        assert tool.returncode == 2, (err, f'{time.monotonic() - t_kill:.1f} s after the kill')
+        assert len(lines) == 1 and lines[0] == (f'error: lost the connection to scheduler '
+                                                f'{address} mid-campaign'), err
+        assert 'Traceback' not in err and out == ''
+        assert seen['left'] > 0
+        wait_until(lambda: not _session_members(tool.pid), 10.0, 'no process of the tool')
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=30)
+
+
+class _Terminal:
+    """A pseudo-terminal for a tool's stderr, so that tqdm draws its bar as for a user."""
+
+    def __init__(self):
+        import fcntl
+        import pty
+        import struct
+        import termios
+        import threading
+        self.master, self.slave = pty.openpty()
+        # 24 rows, 100 columns, as a terminal window has (a new pty has 0: tqdm drew '')
+        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, struct.pack('HHHH', 24, 100, 0, 0))
+        self.text = ''
+        self._lock = threading.Lock()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        while True:
+            try:
+                chunk = os.read(self.master, 4096)
+            except OSError:  # the slave side closed: the tool is gone
+                return
+            if not chunk:
+                return
+            with self._lock:
+                self.text += chunk.decode(errors='replace')
+
+    def screen(self) -> str:
+        """Return everything written so far."""
+        with self._lock:
+            return self.text
+
+    def bar_counts(self):
+        """Return [(n, total)] of every 'n/total' tqdm drew, in order."""
+        import re
+        return [(int(a), int(b)) for a, b in re.findall(r'\| *(\d+)/(\d+) \[', self.screen())]
+
+    def lines(self) -> list:
+        """Return the lines written, the bar's redraws (carriage returns) dropped."""
+        out = []
+        for line in self.screen().replace('\r\n', '\n').split('\n'):
+            line = line.rpartition('\r')[2].strip()
+            if line and not line.startswith('docking_montecarlo:'):
+                out.append(line)
+        return out
+
+    def close(self, timeout: float = 10.0):
+        os.close(self.slave)
+        self._reader.join(timeout)
+        os.close(self.master)
+
+
+def _montecarlo(argv, term, tmp_path):
+    """Start docking_montecarlo in a session of its own, stderr on the terminal."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED='1')
+    return subprocess.Popen([sys.executable, '-m', 'auv_docking.tools.montecarlo', '--config',
+                             CFG, '--set', SETS[0], '--seed', str(SEED), *argv], env=env,
+                            cwd=tmp_path, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=term.slave, stdin=subprocess.DEVNULL, text=True)
+
+
+def test_cli_local_cluster_progress_bar_covers_the_campaign(tmp_path, reference):
+    """
+    --cluster local:2 on a terminal: the bar counts runs to the campaign's total.
+
+    RUNS runs in chunks of 5 (5 tasks): every count drawn is of RUNS, they never go
+    back, the last is RUNS/RUNS, and the records equal the in-process campaign.
+    Broken on purpose once (the bar's total set to the number of tasks): the totals
+    were 5 and this failed.
+    """
+    term = _Terminal()
+    out = tmp_path / 'c.npz'
+    try:
+        tool = _montecarlo(['--runs', str(RUNS), '--chunk', '5', '--cluster', 'local:2',
+                            '--timeout', '60', '--out', str(out)], term, tmp_path)
+        stdout, _ = tool.communicate(timeout=300)
+    finally:
+        term.close()
+    assert tool.returncode == 0, term.screen()
+    counts = term.bar_counts()
+    assert counts and {t for _, t in counts} == {RUNS}, term.screen()
+    ns = [n for n, _ in counts]
+    assert ns == sorted(ns) and ns[-1] == RUNS and 0 < len(set(ns)) <= 6, counts
+    assert 'Traceback' not in term.screen() and term.lines() == [], term.lines()
+    c, _, meta = load_records(out)
+    _same(reference, c)
+    assert meta['backend'] == 'local:2' and meta['chunk'] == 5
+
+
+@pytest.mark.parametrize('sig, to_group', [(signal.SIGINT, True), (signal.SIGINT, False),
+                                           (signal.SIGTERM, False)],
+                         ids=['ctrl-c-to-group', 'sigint-to-tool', 'sigterm-to-tool'])
+def test_cli_ctrl_c_on_a_local_cluster(tmp_path, sig, to_group):
+    """
+    Ctrl-C mid-campaign on --cluster local:2 with --out: one line, the finished runs written.
+
+    A terminal's Ctrl-C reaches the whole process group (the tool and its Dask workers);
+    a `kill -INT` or `kill` only the tool. The signal waits on progress: once the bar
+    has counted some runs, not all. Then: exit 130 (143 for SIGTERM), stderr
+    'interrupted: K of N runs written to FILE' and 'error: interrupted' and nothing else
+    (no traceback, no worker's line), the file holds K runs equal to the same runs run
+    here, the tool ends within 60 s, and no process (nanny, worker) is left in its
+    session. It failed when written: to the group, each worker printed a
+    KeyboardInterrupt traceback (now they ignore SIGINT: cluster.dask_setup), and a
+    scheduler HTTP port taken by another cluster printed a warning; SIGTERM gave exit
+    130. Broken on purpose once each: _save_interrupted returning at once (no file, the
+    'runs written' line missing) and dask_setup doing nothing (the group case failed).
+    """
+    runs, chunk = 400, 2
+    term = _Terminal()
+    out = tmp_path / 'part.npz'
+    tool = None
+    try:
+        tool = _montecarlo(['--runs', str(runs), '--chunk', str(chunk), '--cluster', 'local:2',
+                            '--timeout', '60', '--out', str(out)], term, tmp_path)
+
+        def some_done():
+            assert tool.poll() is None, term.screen()
+            return any(0 < n < runs for n, _ in term.bar_counts())
+        wait_until(some_done, 240.0, 'the bar to count finished runs')
+        if to_group:
+            os.killpg(tool.pid, sig)
+        else:
+            tool.send_signal(sig)
+        t_sig = time.monotonic()
+        try:
+            tool.communicate(timeout=60.0)
+        except subprocess.TimeoutExpired:
+            pytest.fail('docking_montecarlo still running 60 s after Ctrl-C')
+        took = time.monotonic() - t_sig
+        wait_until(lambda: not _session_members(tool.pid), 20.0, 'no process in its session')
+    finally:
+        if tool is not None and tool.poll() is None:
+            os.killpg(tool.pid, signal.SIGKILL)
+            tool.wait(30)
+        term.close()
+    lines = term.lines()
+    assert tool.returncode == 128 + sig, (lines, took)
+    assert len(lines) == 2 and lines[1] == 'error: interrupted', lines
+    assert lines[0].startswith('interrupted: ') and lines[0].endswith(f' of {runs} runs '
+                                                                      f'written to {out}')
+    k = int(lines[0].split()[1])
+    assert 0 < k < runs and k % chunk == 0
+    c, _, meta = load_records(out)
+    assert meta['complete'] is False and meta['runs_planned'] == runs and c.outcome.size == k
+    from auv_docking.core.campaign import assemble
+    done = [t for t in campaign_tasks(load_scenario(CFG, SETS), runs, SEED, RING, chunk)
+            if t.first in set(c.runs.tolist())]
+    _same(assemble(done, {t.first: run_task(t) for t in done}, partial=True), c)
+    assert np.array_equal(c.runs, np.concatenate([t.first + np.arange(len(t.seeds))
+                                                  for t in done]))

@@ -8,6 +8,7 @@ gets its own noise seed. Everything is deterministic given the campaign seed.
 
 from dataclasses import dataclass, field
 import math
+import signal
 
 import numpy as np
 
@@ -42,10 +43,11 @@ class Campaign:
 class CampaignInterrupted(KeyboardInterrupt):
     """Ctrl-C during run_campaigns; `done` has, per campaign, the runs finished so far."""
 
-    def __init__(self, done: list, planned: list):
+    def __init__(self, done: list, planned: list, signum: int = signal.SIGINT):
         super().__init__('interrupted')
         self.done = done  # a Campaign of the finished tasks' runs (`runs` set), or None
         self.planned = planned  # runs of each campaign
+        self.signum = int(signum)  # the signal that interrupted it (SIGTERM: exit 143)
 
 
 @dataclass(frozen=True)
@@ -151,12 +153,13 @@ def run_campaigns(specs, chunk: int, executor=None, progress=None,
             n_done += r['records']['outcome'].size
             if progress is not None:
                 progress(n_done)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:  # interrupt.Interrupted (SIGINT, SIGTERM) too
         done = [[t for t in tasks if t.campaign == c and t.first in parts[c]]
                 for c in range(len(specs))]
         raise CampaignInterrupted([assemble(d, parts[c], partial=True) if d else None
                                    for c, d in enumerate(done)],
-                                  [spec[1] for spec in specs]) from None
+                                  [spec[1] for spec in specs],
+                                  getattr(e, 'signum', signal.SIGINT)) from None
     return [assemble([t for t in tasks if t.campaign == c], parts[c])
             for c in range(len(specs))]
 

@@ -23,6 +23,7 @@ import time
 from .common import add_scenario_args, fail, print_json, run_cli, scenario_from_args
 from .envelope import parse_directions, parse_speeds
 from .options import number, Parser
+from ..interrupt import Interrupted
 
 RING_MAX = 1e6  # [m] farther starts are no docking approach
 
@@ -239,7 +240,7 @@ def main(argv=None):
             fail(str(e))
         except CampaignInterrupted as e:
             _save_interrupted(args, s, e, time.perf_counter() - wall0)
-            raise
+            raise Interrupted(e.signum) from None  # one line, exit 130 or 143
         summ = summarize(c, s.estimator.enabled)
         summ.update(mode=s.approach.mode, noise=s.noise.enabled, seed=args.seed,
                     ring=list(args.ring), **how, wall_time_s=time.perf_counter() - wall0)
