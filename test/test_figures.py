@@ -146,6 +146,31 @@ def test_pose_from_fixes_inverts_the_measurement():
         assert np.allclose(got, (x, y, psi), atol=1e-9)
 
 
+def test_pose_from_fixes_on_arrays_heading_in_range():
+    """
+    Check pose_from_fixes on arrays of fix pairs: headings all round, in (-pi, pi].
+
+    Issue 11: psi is one atan2 of the angle between the baselines, with no wrap.
+    Broken on purpose once (psi as the difference of the two baselines' atan2, the
+    former form without its second wrap): headings near +-pi came out beyond pi and the
+    range check failed.
+    """
+    from auv_docking.core.geometry import wrap_angle
+    st = Station(t_l=(3.0, 1.0), t_r=(-1.0, -2.0))
+    rng = np.random.default_rng(5)
+    n = 400
+    x, y = rng.uniform(-150.0, 150.0, n), rng.uniform(-150.0, 150.0, n)
+    psi = np.concatenate([rng.uniform(-math.pi, math.pi, n - 4),
+                          [math.pi, -math.pi + 1e-12, math.pi - 1e-12, 0.0]])
+    fixes = [transponders_body((a, b), c, st) for a, b, c in zip(x, y, psi)]
+    t_l, t_r = np.array([f[0] for f in fixes]), np.array([f[1] for f in fixes])
+    gx, gy, gpsi = scene.pose_from_fixes(t_l, t_r, st)
+    assert gpsi.shape == (n,) and np.all(gpsi > -math.pi) and np.all(gpsi <= math.pi)
+    assert np.allclose(gx, x, atol=1e-9) and np.allclose(gy, y, atol=1e-9)
+    err = np.array([wrap_angle(float(d)) for d in gpsi - psi])
+    assert np.all(np.abs(err) < 1e-9)
+
+
 def test_trail_keeps_spaced_points_in_a_ring():
     """Check the marker trail: one point per spacing, oldest dropped, order kept."""
     tr = scene.Trail(size=4, spacing=1.0)

@@ -38,20 +38,23 @@ def pose_from_fixes(t_l, t_r, station):
     """
     Return the vehicle pose (x [m], y [m], psi [rad]) from body-frame fixes t_l, t_r [m].
 
-    Ours (the controller never needs it): the body baseline t_l - t_r is the world
-    baseline rotated by -psi, so psi = atan2(world baseline) - atan2(body baseline); the
-    body midpoint is R(psi)^T (I_t_s - p), so p = I_t_s - R(psi) (t_l + t_r)/2. Works on
-    scalars (one fix pair, shape (2,)) and on arrays of pairs (shape (n, 2)).
+    Ours (the controller never needs it): the body baseline d_b = t_l - t_r is the world
+    baseline d_w rotated by -psi, so psi is the angle that turns d_b onto d_w, one atan2
+    of (d_b x d_w, d_b . d_w), already in (-pi, pi]: no wrap (issue 11: the difference of
+    two atan2 needed a second wrap here); the body midpoint is R(psi)^T (I_t_s - p), so
+    p = I_t_s - R(psi) (t_l + t_r)/2. Works on scalars (one fix pair, shape (2,)) and on
+    arrays of pairs (shape (n, 2)).
     """
     t_l, t_r = np.asarray(t_l, dtype=float), np.asarray(t_r, dtype=float)
     (lx, ly), (rx, ry) = station.t_l, station.t_r
     d_b = t_l - t_r
-    psi = math.atan2(ly - ry, lx - rx) - np.arctan2(d_b[..., 1], d_b[..., 0])
+    wx, wy = lx - rx, ly - ry
+    psi = np.arctan2(d_b[..., 0] * wy - d_b[..., 1] * wx, d_b[..., 0] * wx + d_b[..., 1] * wy)
     mid = 0.5 * (t_l + t_r)
     c, s = np.cos(psi), np.sin(psi)
     x = 0.5 * (lx + rx) - (c * mid[..., 0] - s * mid[..., 1])
     y = 0.5 * (ly + ry) - (s * mid[..., 0] + c * mid[..., 1])
-    return x, y, np.arctan2(np.sin(psi), np.cos(psi))
+    return x, y, psi
 
 
 def arrow_points(x, y, n: int = 12):
