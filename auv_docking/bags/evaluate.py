@@ -241,7 +241,6 @@ def evaluate(inp: Inputs, s, t_start=None, homing=None) -> Evaluation:
     n = len(t_ns)
     tau, tau_cmd = np.full((n, 3), math.nan), np.full((n, 3), math.nan)
     stage, waiting = np.empty(n, dtype=np.int64), np.zeros(n, dtype=bool)
-    rows, cmd_rows, waits, codes = [], [], [], []  # per step run (numpy rows at the end)
     last_t = None
     on_twist, on_fix, step = rt.on_twist, rt.on_fix, rt.step
     k = 0
@@ -259,15 +258,12 @@ def evaluate(inp: Inputs, s, t_start=None, homing=None) -> Evaluation:
         dt = period if last_t is None else min(max(t - last_t, 0.0), 5.0 * period)
         last_t = t
         res = step(t, dt or period)
-        rows.append(res.tau)
-        cmd_rows.append(res.out.tau_cmd if res.out is not None else res.tau)
-        waits.append(bool(res.faults))
-        codes.append(STAGE_CODE[rt.stage])
+        tau[k] = res.tau
+        tau_cmd[k] = res.out.tau_cmd if res.out is not None else res.tau
+        waiting[k] = bool(res.faults)
+        stage[k] = STAGE_CODE[rt.stage]
     else:
         k = n
-    if rows:
-        tau[:k], tau_cmd[:k] = rows, cmd_rows
-        waiting[:k], stage[:k] = waits, codes
     stage[k:] = STAGE_CODE[rt.stage]
     rec = cmd.values[k_step][:, [0, 1, 5]]
     return Evaluation(np.asarray(t_ns, dtype=np.int64), tau, tau_cmd, stage, rec, waiting,
