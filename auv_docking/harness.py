@@ -323,10 +323,13 @@ class Graph:
         return problems
 
     def dead(self):
-        """Return a message naming a node process that has exited, or None."""
+        """Return a message naming a node process that has exited (or its tap failed), or None."""
         for name, p, log in zip(NODES, self.procs, self.logs):
             if p.poll() is not None:
                 return f'{name} exited with {p.returncode}{self.last_line(log)}'
+        for name, t in zip(NODES, self.taps):
+            if t.error:  # the bag would miss its messages from now on: stop the run
+                return f'{name}: recording its publications failed: {t.error}'
         return None
 
     @staticmethod

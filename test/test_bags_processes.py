@@ -114,18 +114,23 @@ def test_a_stopped_harness_loses_no_step(tmp_path):
     assert ev['identical'] and ev['compared'] == n
 
 
-def test_sigterm_mid_run_keeps_every_step_published(tmp_path):
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_sigterm_mid_run_keeps_every_step_published(tmp_path, storage):
     """
     SIGTERM of a --processes run: exit 143, the bag complete with every step up to the stop.
 
     The nodes exit first and the harness reads their streams to the end before it
     closes the bag. Broken on purpose once (Tap.close without writing what was
-    pending): steps had a command but no odometry and the test failed.
+    pending): steps had a command but no odometry and the test failed. sqlite3: the
+    connection refused writes from the harness's reader threads (check_same_thread)
+    and the bag had no message; the test failed then.
     """
     bag = tmp_path / 'bag'
-    p = _scenario(bag, tmp_path)
+    p = _scenario(bag, tmp_path, '--storage', storage)
     try:
-        wait_until(lambda: _bytes(bag) > 300_000 or p.poll() is not None, 120.0,
+        # sqlite3: schema and WAL pages take ~0.3 MB before the first hundred steps
+        fill = 300_000 if storage == 'mcap' else 1_000_000
+        wait_until(lambda: _bytes(bag) > fill or p.poll() is not None, 120.0,
                    'the bag to fill')
         p.send_signal(signal.SIGTERM)
         out, err = p.communicate(timeout=120)

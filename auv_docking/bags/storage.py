@@ -356,7 +356,10 @@ class BagWriter:
         else:
             from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
             self.file = p / f'{p.name}.db3'
-            self.db = sqlite3.connect(str(self.file), isolation_level=None)
+            # check_same_thread off: the harness writes tapped messages from reader threads
+            # (ros/tap), one at a time under BagRecorder.lock
+            self.db = sqlite3.connect(str(self.file), isolation_level=None,
+                                      check_same_thread=False)
             self.db.execute('PRAGMA journal_mode=WAL')
             self.db.execute('PRAGMA synchronous=NORMAL')
             self.db.executescript(Sqlite3Writer.SQLITE_SCHEMA)
