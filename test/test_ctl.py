@@ -133,7 +133,90 @@ def test_no_node_is_one_line_and_exit_1(tmp_path):
         assert len(lines) == 1 and lines[0].startswith('error: ') and \
             'is it running?' in lines[0] and 'Traceback' not in r.stderr, (cmd, r.stderr)
     r = ctl(env, 'status', '--timeout', '0')
-    assert r.returncode == 2 and r.stderr.startswith('error: --timeout')
+    assert r.returncode == 2 and r.stderr.startswith('error: docking_ctl status: argument '
+                                                     '--timeout: 0: expected')
+
+
+@pytest.mark.parametrize('args', [['status', '--timeout', 'inf'], ['status', '--timeout', 'nan'],
+                                  ['--timeout', '-1', 'status'], ['watch', '--rate', '0'],
+                                  ['watch', '--rate', 'inf'], ['watch', '--count', '-1'],
+                                  ['start', '--domain-id', '300'], ['abort', '--domain-id', 'x'],
+                                  ['lifecycle', 'explode']])
+def test_bad_option_values_are_one_line_exit_2(args, capsys):
+    """
+    Check each bad value of docking_ctl's options: one line naming it, exit 2 (issue 13).
+
+    Before: --timeout, --rate, --count and --domain-id were plain float/int, so
+    `status --timeout inf` waited for ever (and, with signals deferred, could not even be
+    killed with SIGTERM), `--domain-id 300` ended in DDS lines and exit 1. Broken on
+    purpose once (--count a plain int again): `watch --count -1` was taken and the test
+    failed.
+    """
+    from auv_docking.tools import ctl as tool
+    with pytest.raises(SystemExit) as e:
+        tool.main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 2 and len(err) == 1, err
+    assert err[0].startswith('error: docking_ctl'), err
+    named = [a for a in args if a.startswith('--')]
+    assert all(f'argument {a}' in err[0] for a in named), err
+
+
+def test_bad_ros_domain_id_in_the_environment(capsys, monkeypatch):
+    """Check ROS_DOMAIN_ID=300 in the environment: one line naming it, exit 2."""
+    from auv_docking.tools import ctl as tool
+    monkeypatch.setenv('ROS_DOMAIN_ID', '300')
+    assert tool.main(['status', '--timeout', '1']) == 2
+    want = 'error: ROS_DOMAIN_ID=300: expected a value in [0, 232]'
+    assert capsys.readouterr().err.strip() == want
+
+
+def _catches(pid: int, sig) -> bool:
+    """Tell whether process pid has a handler for sig (SigCgt of /proc/PID/status)."""
+    try:
+        for ln in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if ln.startswith('SigCgt:'):
+                return bool(int(ln.split()[1], 16) >> (int(sig) - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
+@pytest.mark.skipif(not Path('/proc/self/status').exists(), reason='needs Linux /proc')
+@pytest.mark.parametrize('cmd, sig, code', [('watch', signal.SIGINT, 0),
+                                            ('status', signal.SIGINT, 130),
+                                            ('watch', signal.SIGTERM, 143)])
+def test_signals_end_docking_ctl(tmp_path, cmd, sig, code):
+    """
+    Check Ctrl-C stops `watch` (exit 0) and SIGINT/SIGTERM end any command (130, 143).
+
+    The console script on a graph with no controller and --timeout 120; the signal is
+    sent once the tool has taken SIGTERM (SigCgt: tools/__init__'s handlers, which take
+    SIGINT too; Python's own SIGINT handler is there from before its site import, where
+    a KeyboardInterrupt is a fatal start-up error), not after a sleep, and the tool must
+    end within 30 s. It failed when written: tools/__init__ defers signals
+    during the imports, and docking_ctl never acted on them, so it ignored Ctrl-C and
+    kill until its timeout. Broken on purpose once (raise_on_signals not called): all
+    three timed out.
+    """
+    from ros_util import wait_until
+    env = _env(tmp_path, next_domain_id())
+    p = subprocess.Popen(_ctl_command() + [cmd, '--timeout', '120'], env=env, cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         stdin=subprocess.DEVNULL)
+    try:
+        wait_until(lambda: _catches(p.pid, signal.SIGTERM) or p.poll() is not None, 60.0,
+                   'docking_ctl to take the signals')
+        assert p.poll() is None, p.communicate()
+        p.send_signal(sig)
+        out, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == code, err
+    assert 'Traceback' not in err
+    assert err.strip() == ('' if code == 0 else 'error: interrupted'), err
 
 
 def _log_lines(path):

@@ -15,16 +15,19 @@ With a ROS install the same is `ros2 service call /docking/start std_srvs/srv/Tr
 `ros2 service call /docking/abort std_srvs/srv/Trigger`, `ros2 topic echo
 /docking/state` and `ros2 lifecycle get|set /docking_controller [TRANSITION]`. Exit
 code 0 on success; 1 when the node does not answer within --timeout or refuses (one
-line on stderr saying so); 2 for bad arguments.
+line on stderr saying so); 2 for bad arguments (one line). Ctrl-C ends `watch` with
+exit 0; SIGINT or SIGTERM otherwise ends it with `error: interrupted`, exit 130 or 143.
 """
 
 import argparse
 import math
 import os
+import signal
 import sys
 import time
 
-from .options import HelpFormatter
+from .options import domain_id, HelpFormatter, number, Parser
+from ..interrupt import raise_on_signals, restore
 
 END_STAGES = ('docked', 'aborted', 'declined')
 IDLE_STAGES = ('idle',) + END_STAGES  # no step, no docking/errors
@@ -37,30 +40,30 @@ def _common(suppress: bool):
 
     def d(v):
         return argparse.SUPPRESS if suppress else v
-    c.add_argument('--timeout', type=float, default=d(5.0), metavar='S',
-                   help='wait at most S [s] for the node (default 5)')
+    c.add_argument('--timeout', type=number(0.0, 1e6, lo_open=True, unit='s'), default=d(5.0),
+                   metavar='S', help='wait at most S [s] for the node (default 5)')
     c.add_argument('--namespace', default=d(''), metavar='NS',
                    help='namespace of the docking_controller (default: none)')
-    c.add_argument('--domain-id', type=int, default=d(None),
+    c.add_argument('--domain-id', type=domain_id, default=d(None), metavar='ID',
                    help='ROS_DOMAIN_ID (default: environment)')
     return c
 
 
 def build_parser():
     """Return the argument parser of docking_ctl."""
-    p = argparse.ArgumentParser(prog='docking_ctl', description=__doc__, parents=[_common(False)],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = Parser(prog='docking_ctl', description=__doc__, parents=[_common(False)],
+               formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest='command', required=True, metavar='COMMAND')
     kw = {'formatter_class': HelpFormatter, 'parents': [_common(True)]}
     sub.add_parser('status', help='print the stage on docking/state and exit', **kw)
     sub.add_parser('start', help='call docking/start', **kw)
     sub.add_parser('abort', help='call docking/abort', **kw)
     w = sub.add_parser('watch', help='follow the docking as it goes (Ctrl-C to stop)', **kw)
-    w.add_argument('--rate', type=float, default=2.0, metavar='HZ',
-                   help='updates per second at most (default 2); a stage change is shown '
-                        'at once')
-    w.add_argument('--count', type=int, default=0, metavar='N',
-                   help='stop after N updates (default: never)')
+    w.add_argument('--rate', type=number(0.0, 1e4, lo_open=True, unit='Hz'), default=2.0,
+                   metavar='HZ', help='updates per second at most (default 2); a stage '
+                                      'change is shown at once')
+    w.add_argument('--count', type=number(0, 10 ** 9, integer=True), default=0, metavar='N',
+                   help='stop after N updates (default 0: never)')
     w.add_argument('--until-end', action='store_true',
                    help='stop when the stage is docked, aborted or declined')
     lc = sub.add_parser('lifecycle', help="print a managed node's lifecycle state, or drive "
@@ -267,14 +270,42 @@ def _watch(ctl, args, out):
 
 
 def main(argv=None):
-    """Entry point of docking_ctl."""
+    """
+    Entry point of docking_ctl.
+
+    SIGINT and SIGTERM raise Interrupted once the arguments are parsed (tools/__init__
+    defers them during the imports and the parsing; without raise_on_signals they stayed
+    deferred and docking_ctl ignored Ctrl-C and kill until its --timeout). A Ctrl-C
+    during the start-up of `watch` stops it as one during the watch does.
+    """
     args = build_parser().parse_args(argv)
-    if not args.timeout > 0.0:
-        print(f'error: --timeout {args.timeout}: must be > 0', file=sys.stderr)
-        return 2
+    old = {}
+    try:
+        old = raise_on_signals()
+        return _run(args)
+    except KeyboardInterrupt as e:  # interrupt.Interrupted: SIGINT or SIGTERM
+        return _interrupted(args, e)
+    finally:
+        restore(old)
+
+
+def _interrupted(args, e) -> int:
+    """Return the exit code of a signal: 0 for Ctrl-C of watch, else 128 + the signal."""
+    signum = getattr(e, 'signum', signal.SIGINT)
+    if args.command == 'watch' and signum == signal.SIGINT:  # Ctrl-C is how watch stops
+        if sys.stdout.isatty():
+            print()
+        return 0
+    print('error: interrupted', file=sys.stderr)
+    return 128 + signum
+
+
+def _run(args):
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     ctl = None
     try:
+        if args.domain_id is None and os.environ.get('ROS_DOMAIN_ID', '').strip():
+            domain_id(os.environ['ROS_DOMAIN_ID'].strip(), 'ROS_DOMAIN_ID')  # 0-232
         ctl = Ctl(args)
         if args.command == 'status':
             _status(ctl)
@@ -292,10 +323,6 @@ def main(argv=None):
     except ValueError as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        if args.command == 'watch' and sys.stdout.isatty():
-            print()
-        return 0
     except BrokenPipeError:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -114,7 +114,8 @@ def run(cmd, timeout=120, **kw):
 # --- options ---------------------------------------------------------------------------
 
 def options(c: Campaign):
-    from auv_docking.tools import evaluate, montecarlo, plot, record, replay, scenario, sim
+    from auv_docking.tools import (ctl, evaluate, montecarlo, plot, record, replay, scenario,
+                                   sim)
     out = str(TMP / 'never_made')
     cases = [
         (montecarlo, ['--ring', '0,inf']), (montecarlo, ['--ring', 'nan,1']),
@@ -137,6 +138,11 @@ def options(c: Campaign):
         (sim, ['--set', 'safety.max_stamp_ahead=-1']),
         (sim, ['--set', 'nonsense']), (sim, ['--bogus']),
         (evaluate, ['/no/such/bag']), (plot, ['/no/such/bag', '--out', out]),
+        (montecarlo, ['--timeout', 'nan']), (montecarlo, ['--chunk', '-1']),
+        (montecarlo, ['--cluster', 'local:0']),
+        (ctl, ['status', '--timeout', 'inf']), (ctl, ['status', '--timeout', 'nan']),
+        (ctl, ['watch', '--rate', '0']), (ctl, ['watch', '--count', '-1']),
+        (ctl, ['start', '--domain-id', '300']), (ctl, ['abort', '--domain-id', 'x']),
     ]
     for mod, argv in cases:
         name = f'{mod.__name__.rsplit(".", 1)[1]} {" ".join(argv)}'.replace(out, 'OUT')
@@ -578,6 +584,31 @@ def processes(c: Campaign):
         return p.returncode in (0, -2) and 'Traceback' not in out, \
             f'exit {p.returncode}, output {out.strip()[:80]!r}'
     c.check('processes', 'SIGINT to a node during its imports', sigint_during_node_import)
+
+    def ctl_signal(cmd, sig, code):
+        def case():
+            p = subprocess.Popen([str(BIN / 'docking_ctl'), cmd, '--timeout', '120'], env=env(),
+                                 text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 stdin=subprocess.DEVNULL)
+            try:  # tools/__init__'s handlers (SIGTERM's SigCgt) take SIGINT too
+                if not _wait(lambda: _catches(p.pid, signal.SIGTERM) or p.poll() is not None,
+                             60):
+                    return False, 'never took SIGTERM'
+                t0 = time.monotonic()
+                p.send_signal(sig)
+                out, err = p.communicate(timeout=30)
+            finally:
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
+            want = '' if code == 0 else 'error: interrupted'
+            return p.returncode == code and err.strip() == want, \
+                f'exit {p.returncode} {time.monotonic() - t0:.2f} s after, {err.strip()!r}'
+        return case
+    for cmd, sig, code in (('watch', signal.SIGINT, 0), ('status', signal.SIGINT, 130),
+                           ('watch', signal.SIGTERM, 143)):
+        c.check('processes', f'docking_ctl {cmd} with no node, then {signal.Signals(sig).name}',
+                ctl_signal(cmd, sig, code))
 
     mixed = ['ok', 'timeout', 'sigint', 'sigterm', 'badcfg', 'sigkill', 'ok-processes',
              'sigint-processes', 'sigterm-processes', 'timeout-processes'] * 2
