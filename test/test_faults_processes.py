@@ -175,3 +175,40 @@ def test_a_node_started_with_sigint_ignored_still_stops_on_sigint(tmp_path):
             p.kill()
         probe.destroy_node()
         ctx.try_shutdown()
+
+
+ENV_SH = Path(__file__).resolve().parent.parent / 'scripts' / 'env.sh'
+
+
+def _bash(script: str, tmp_path, **extra):
+    env = {k: v for k, v in os.environ.items() if k not in ('ROS_LOG_DIR', 'AUV_DOCKING_ROSLOG')}
+    env.update(TMPDIR=str(tmp_path), **extra)
+    r = subprocess.run(['bash', '-c', script], env=env, capture_output=True, text=True,
+                       timeout=30)
+    assert r.returncode == 0, r.stderr
+    return r.stdout.strip()
+
+
+def test_env_sh_log_folder_goes_with_the_shell(tmp_path):
+    """
+    Check scripts/env.sh's ROS log folder is removed when the shell exits (issue 13).
+
+    A shell that sources it (and writes a log there) leaves nothing in its TMPDIR; a
+    shell with an EXIT trap of its own keeps the trap, and the folder is named in
+    AUV_DOCKING_ROSLOG for it; a ROS_LOG_DIR set before is used and kept. Broken on
+    purpose once (the EXIT trap line removed): the folder was left and this failed.
+    """
+    logs = _bash(f'source "{ENV_SH}"; touch "$ROS_LOG_DIR/node.log"; echo "$ROS_LOG_DIR"',
+                 tmp_path)
+    assert logs.startswith(str(tmp_path)) and not Path(logs).exists()
+    assert list(tmp_path.iterdir()) == []
+    out = _bash(f'trap "echo own trap" EXIT; source "{ENV_SH}"; '
+                f'[ "$AUV_DOCKING_ROSLOG" = "$ROS_LOG_DIR" ] && echo named', tmp_path)
+    assert out.splitlines() == ['named', 'own trap']
+    for d in tmp_path.iterdir():  # the shell's own trap did not remove it: ours to do
+        d.rmdir()
+    mine = tmp_path / 'mine'
+    mine.mkdir()
+    assert _bash(f'source "{ENV_SH}"; echo "$ROS_LOG_DIR"', tmp_path,
+                 ROS_LOG_DIR=str(mine)) == str(mine)
+    assert mine.is_dir()

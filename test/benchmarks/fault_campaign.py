@@ -506,11 +506,13 @@ def processes(c: Campaign):
             p = _scenario(args, env(AUV_DOCKING_NODE_LOGS=str(logs), ROS_DOMAIN_ID=str(dom)))
             if when == 'start-up':
                 # processes: the first node started; in-process: the tool has taken the
-                # signal (its first lines, before the imports). Before that the interpreter
-                # itself is starting (~50 ms) and no Python program can catch it.
+                # signals (tools/__init__, before the imports: SIGTERM's SigCgt; SIGINT's
+                # is Python's own from before its site import, where a KeyboardInterrupt
+                # is a fatal start-up error). Before that the interpreter itself is
+                # starting (~50 ms) and no Python program can catch it.
                 ok = _wait(lambda: p.poll() is not None or
                            (processes_mode and len(_children(p.pid)) >= 1) or
-                           (not processes_mode and _catches(p.pid, sig)), 60)
+                           (not processes_mode and _catches(p.pid, signal.SIGTERM)), 60)
             else:
                 ok = _wait_commands(dom, p)
             if not ok:
@@ -619,6 +621,15 @@ def processes(c: Campaign):
     c.figures['temp_left'] = len(after)
     c.check('tempfiles', '0 temporary folders after the 20 mixed runs',
             lambda: (len(after) == 0, f'{before} before, {len(after)} after: {after}'))
+
+    def env_sh():
+        d = Path(tempfile.mkdtemp(dir=TMP))
+        e = {k: v for k, v in env().items() if k not in ('ROS_LOG_DIR', 'AUV_DOCKING_ROSLOG')}
+        r = run(['bash', '-c', f'source "{ROOT / "scripts" / "env.sh"}"; '
+                 f'touch "$ROS_LOG_DIR/x.log"; echo "$ROS_LOG_DIR"'], env=dict(e, TMPDIR=str(d)))
+        left = list(d.iterdir())
+        return r.returncode == 0 and not left, f'{r.stdout.strip()} made, left: {left}'
+    c.check('tempfiles', 'scripts/env.sh: its log folder goes with the shell', env_sh)
 
 
 def _wait_commands(dom, p):
