@@ -20,9 +20,11 @@ import hashlib
 import math
 import os
 from pathlib import Path
+import warnings
 
 from numba import njit
 from numba.core import config as numba_config
+from numba.core.errors import NumbaIRAssumptionWarning
 import numpy as np
 
 from . import loop
@@ -94,6 +96,11 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     return out
 
 
+# loop.deriv is inlined (inline='always'; called, it copies the scenario tuple: +23 % of
+# the kernel's time). numba's SSA pass then flags the inlined variables the caller's
+# scope does not list; a pedantic check of names only (the runs are bit-identical).
+warnings.filterwarnings('ignore', r"variable 'deriv_\S+' is not in scope",
+                        NumbaIRAssumptionWarning)
 run_one = njit(cache=True, error_model='numpy')(loop.run)
 
 

@@ -81,7 +81,7 @@ def _stage1_terms(a):
     return (a.z1, a.z2, a.z3[0], a.z3[1], a.z4, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
 
 
-@jitable
+@jitable(inline='always')
 def deriv(X, t: float, p, s, out):
     """
     Write X_dot into out; return (tau_cmd, tau, measurement, law terms) (`rk4`'s f).
