@@ -28,7 +28,7 @@ run_campaign(s, 2, 0, (60.0, 150.0), workers={workers})
 w, c = time.perf_counter(), time.process_time()
 r = run_campaign(s, {runs}, 1, (60.0, 150.0), workers={workers})
 print(json.dumps({{'wall': time.perf_counter() - w, 'cpu': time.process_time() - c,
-                  't_end': float(r.results['t_end'].sum())}}))
+                  't_end': float(r.results['t_end'].sum()), 'dt': s.sim.dt}}))
 """
 
 
@@ -54,8 +54,9 @@ def main():
         for name in (('this', 'other') if rep % 2 == 0 else ('other', 'this')):
             r = measure(HERE if name == 'this' else Path(a.other).resolve(), a)
             res[name].append(r)
+            ns = r['cpu'] / (r['t_end'] / r['dt']) * 1e9  # CPU per RK4 step of the loop
             print(f'{name:5s} {a.runs} runs: wall {r["wall"]:7.2f} s  cpu {r["cpu"]:7.2f} s  '
-                  f'(load {os.getloadavg()[0]:.1f})', flush=True)
+                  f'({ns:.0f} ns CPU per step; load {os.getloadavg()[0]:.1f})', flush=True)
     assert res['this'][0]['t_end'] == res['other'][0]['t_end'], 'not the same campaign'
     for key in ('wall', 'cpu'):
         t = sorted(r[key] for r in res['this'])

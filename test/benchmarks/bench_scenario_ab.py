@@ -1,0 +1,102 @@
+"""
+Benchmark: the node graph of this tree against another tree (A/B), CPU time per lockstep step.
+
+Not collected by pytest. On a loaded machine the wall time of a run swings 2-5x; the CPU
+time the graph spends (this process's threads, and the node processes in processes
+mode) does much less. Each measurement is a fresh process, run with the tree's own
+Python (its venv: the node executables of processes mode are the tree's), of the paper
+scenario at 100 Hz (ZOH) in one process or as processes, once to t_max = 600 s (docked
+at 154 s: 15,406 steps) and once to a short t_max; the CPU per step is the difference
+over the difference in steps (start-up and shut-down cancel; the harness's summary after
+the run, which decodes every recorded docking/errors message, is timed apart and left
+out). The trees alternate.
+
+    git archive COMMIT | (mkdir -p /tmp/base && tar -x -C /tmp/base)
+    (cd /tmp/base && bash scripts/setup.sh)
+    nice -n 10 python test/benchmarks/bench_scenario_ab.py --other /tmp/base [--repeat 3]
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+HERE = Path(__file__).resolve().parents[2]
+CHILD = """
+import json, resource
+from auv_docking import harness
+from auv_docking.config import load_scenario
+from auv_docking.core.params import ParameterError
+sets = ['sim.control_rate_hz=100.0', 'sim.t_max={t_max}']
+try:
+    s = load_scenario('paper.yaml', sets + ['sim.continuous=false'])
+except ParameterError:  # a tree before sim.continuous: rate 100 is ZOH there
+    s = load_scenario('paper.yaml', sets)
+def cpu():
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+summary, spent = harness._summary, [0.0]
+def timed(*a):  # the summary after the run (decoding the recorded errors) is not a step
+    c = cpu()
+    r = summary(*a)
+    spent[0] += cpu() - c
+    return r
+harness._summary = timed
+c = cpu()
+r = harness.run_scenario(s, processes={processes}, domain_id={domain})
+print(json.dumps({{'cpu': cpu() - c - spent[0], 'summary': spent[0], 'steps': r['steps'],
+                  'rtf': r['rtf']}}))
+"""
+
+
+def python_of(tree: Path) -> str:
+    """Return the tree's venv Python (this one when it has none)."""
+    py = tree / '.venv' / 'bin' / 'python'
+    return str(py) if py.exists() else sys.executable
+
+
+def measure(tree: Path, mode: str, t_max: float, domain: int) -> dict:
+    """Run one scenario of tree in a fresh process; return cpu [s], steps, rtf."""
+    code = CHILD.format(t_max=t_max, processes=mode == 'processes', domain=domain)
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    out = subprocess.run([python_of(tree), '-c', code], capture_output=True, text=True,
+                         cwd=tree, env=env)
+    if out.returncode != 0:
+        raise SystemExit(f'{tree} {mode}: exit {out.returncode}\n{out.stderr[-2000:]}')
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main():
+    """Run the A/B benchmark and print its figures."""
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--other', required=True, help='the other source tree (baseline), set up')
+    p.add_argument('--modes', default='inprocess,processes')
+    p.add_argument('--repeat', type=int, default=3)
+    p.add_argument('--short', type=float, default=20.0, help='t_max of the short run [s]')
+    p.add_argument('--domain', type=int, default=100, help='first ROS_DOMAIN_ID (of 4)')
+    a = p.parse_args()
+    trees = {'this': HERE, 'other': Path(a.other).resolve()}
+    for m, mode in enumerate(a.modes.split(',')):
+        per = {'this': [], 'other': []}
+        for rep in range(a.repeat):
+            for k, name in enumerate(('this', 'other') if rep % 2 == 0 else ('other', 'this')):
+                dom = a.domain + 2 * m + k
+                full = measure(trees[name], mode, 600.0, dom)
+                short = measure(trees[name], mode, a.short, dom)
+                us = (full['cpu'] - short['cpu']) / (full['steps'] - short['steps']) * 1e6
+                per[name].append(us)
+                print(f'{mode:10s} {name:5s}: {us:6.1f} us CPU per step  (run {full["cpu"]:.2f} s '
+                      f'CPU, {full["steps"]} steps, {full["rtf"]:.1f}x real time, summary '
+                      f'{full["summary"]:.2f} s CPU; load '
+                      f'{os.getloadavg()[0]:.1f})', flush=True)
+        t, o = sorted(per['this']), sorted(per['other'])
+        print(f'{mode}: this median {t[len(t) // 2]:.1f} us (min {t[0]:.1f}), other median '
+              f'{o[len(o) // 2]:.1f} us (min {o[0]:.1f}); this/other (min) {t[0] / o[0]:.3f}, '
+              f'(median) {t[len(t) // 2] / o[len(o) // 2]:.3f}', flush=True)
+
+
+if __name__ == '__main__':
+    main()
