@@ -141,7 +141,7 @@ def _law(X, t: float, p, m, s, out):
     return tau_cmd, z
 
 
-@jitable(inline='always')
+@jitable  # called, estimator on only: inlined as well, the cold compile took 1.8x
 def _law_current(X, t: float, p, m, s, out):
     """
     Return (tau_cmd, law terms) with the current estimate counteracted (core.current).
