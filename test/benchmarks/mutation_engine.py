@@ -391,7 +391,7 @@ class Server:
         pid = os.fork()
         if pid == 0:
             os.close(r)
-            tmp = tempfile.mkdtemp(prefix='mutant-')
+            tmp = tempfile.mkdtemp(prefix=f'mutant-{os.getpid()}-')  # _reap finds it
             data = {'failed': '<crash>', 'info': None}
             try:
                 devnull = os.open(os.devnull, os.O_WRONLY)
@@ -488,6 +488,8 @@ class Server:
                 if _cpu(pid) > cpu_lim or now - t0 > wall_lim:
                     os.kill(pid, signal.SIGKILL)
                     os.waitpid(pid, 0)
+                    for d in Path(tempfile.gettempdir()).glob(f'mutant-{pid}-*'):
+                        shutil.rmtree(d, ignore_errors=True)  # its tmp_path folder
                     os.close(r)
                     del running[r]
                     if with_time:
