@@ -150,7 +150,10 @@ class DaskExecutor:
             r = fut.result()
         except Exception as e:  # the task's own error, KilledWorker, a lost scheduler
             msg = str(e).splitlines()[0] if str(e) else ''
-            if 'scheduler-connection-lost' in msg:
+            from distributed.comm.core import CommClosedError
+            # a scheduler that died is seen either as the cancelled futures, or (when the
+            # client was fetching a result through it) as the fetch's closed stream
+            if 'scheduler-connection-lost' in msg or isinstance(e, CommClosedError):
                 raise ClusterError(f'lost the connection to {self.where} mid-campaign') from e
             raise ClusterError(f'task {fut.key} failed: {type(e).__name__}'
                                f'{": " + msg if msg else ""}') from e

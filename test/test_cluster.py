@@ -185,6 +185,16 @@ def test_results_checked(monkeypatch):
         ex._result(_Future(ValueError('bad\nmore')))
     with pytest.raises(cluster.ClusterError, match='lost the connection to scheduler'):
         ex._result(_Future(RuntimeError('k cancelled for reason: scheduler-connection-lost.')))
+    # the scheduler killed while the client fetched a result through it (seen once in a
+    # clean-clone colcon test: 'task ... failed: CommClosedError: in <TCP (closed)
+    # ConnectionPool.gather ...>: Stream is closed'); broken on purpose once (the
+    # isinstance check removed): the match failed on that 'task k failed' line
+    from distributed.comm.core import CommClosedError
+    with pytest.raises(cluster.ClusterError, match='^lost the connection to scheduler '
+                                                   'tcp://h:1 mid-campaign$'):
+        ex._result(_Future(CommClosedError('in <TCP (closed) ConnectionPool.gather local='
+                                           'tcp://127.0.0.1:1 remote=tcp://127.0.0.1:2>: '
+                                           'Stream is closed')))
 
 
 def _free_port() -> int:
