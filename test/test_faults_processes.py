@@ -194,8 +194,9 @@ def test_env_sh_log_folder_goes_with_the_shell(tmp_path):
     Check scripts/env.sh's ROS log folder is removed when the shell exits (issue 13).
 
     A shell that sources it (and writes a log there) leaves nothing in its TMPDIR; a
-    shell with an EXIT trap of its own keeps the trap, and the folder is named in
-    AUV_DOCKING_ROSLOG for it; a ROS_LOG_DIR set before is used and kept. Broken on
+    shell with an EXIT trap of its own keeps the trap (it runs first, then the folder,
+    named in AUV_DOCKING_ROSLOG, goes too: it was left before, 126 of them in one day
+    under a tool runner's shell); a ROS_LOG_DIR set before is used and kept. Broken on
     purpose once (the EXIT trap line removed): the folder was left and this failed.
     """
     logs = _bash(f'source "{ENV_SH}"; touch "$ROS_LOG_DIR/node.log"; echo "$ROS_LOG_DIR"',
@@ -205,7 +206,7 @@ def test_env_sh_log_folder_goes_with_the_shell(tmp_path):
     out = _bash(f'trap "echo own trap" EXIT; source "{ENV_SH}"; '
                 f'[ "$AUV_DOCKING_ROSLOG" = "$ROS_LOG_DIR" ] && echo named', tmp_path)
     assert out.splitlines() == ['named', 'own trap']
-    for d in tmp_path.iterdir():  # the shell's own trap did not remove it: ours to do
+    for d in tmp_path.iterdir():  # (none left now: env.sh's trap runs after the shell's)
         d.rmdir()
     mine = tmp_path / 'mine'
     mine.mkdir()
