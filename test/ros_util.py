@@ -8,6 +8,7 @@ discovery; waits are on conditions with timeouts, never fixed sleeps.
 from contextlib import contextmanager
 import itertools
 import os
+from pathlib import Path
 import threading
 import time
 
@@ -86,3 +87,14 @@ def call(client, request, timeout: float = 10.0):
     fut = client.call_async(request)
     wait_until(fut.done, timeout, f'response of {client.srv_name}')
     return fut.result()
+
+
+def catches_signal(pid: int, sig) -> bool:
+    """Tell whether process pid has a handler for sig (SigCgt of /proc/PID/status)."""
+    try:
+        for ln in Path(f'/proc/{pid}/status').read_text().splitlines():
+            if ln.startswith('SigCgt:'):
+                return bool(int(ln.split()[1], 16) >> (int(sig) - 1) & 1)
+    except OSError:
+        pass
+    return False

@@ -12,7 +12,7 @@ import sys
 from auv_docking.config import load_scenario
 from auv_docking.harness import _node_command, LOCKSTEP, NODES, write_params_file
 import pytest
-from ros_util import next_domain_id
+from ros_util import catches_signal, next_domain_id
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).parent.parent
@@ -171,17 +171,6 @@ def test_bad_ros_domain_id_in_the_environment(capsys, monkeypatch):
     assert capsys.readouterr().err.strip() == want
 
 
-def _catches(pid: int, sig) -> bool:
-    """Tell whether process pid has a handler for sig (SigCgt of /proc/PID/status)."""
-    try:
-        for ln in Path(f'/proc/{pid}/status').read_text().splitlines():
-            if ln.startswith('SigCgt:'):
-                return bool(int(ln.split()[1], 16) >> (int(sig) - 1) & 1)
-    except OSError:
-        pass
-    return False
-
-
 @pytest.mark.skipif(not Path('/proc/self/status').exists(), reason='needs Linux /proc')
 @pytest.mark.parametrize('cmd, sig, code', [('watch', signal.SIGINT, 0),
                                             ('status', signal.SIGINT, 130),
@@ -205,7 +194,7 @@ def test_signals_end_docking_ctl(tmp_path, cmd, sig, code):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          stdin=subprocess.DEVNULL)
     try:
-        wait_until(lambda: _catches(p.pid, signal.SIGTERM) or p.poll() is not None, 60.0,
+        wait_until(lambda: catches_signal(p.pid, signal.SIGTERM) or p.poll() is not None, 60.0,
                    'docking_ctl to take the signals')
         assert p.poll() is None, p.communicate()
         p.send_signal(sig)

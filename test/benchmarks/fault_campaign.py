@@ -31,6 +31,9 @@ import time
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'test'))
+
+from ros_util import catches_signal  # noqa: E402
+
 BIN = Path(sys.executable).parent
 LO, _, HI = os.environ.get('AUV_DOCKING_TEST_DOMAINS', '140-149').partition('-')
 DOMAINS = list(range(int(LO), int(HI or LO) + 1))
@@ -446,17 +449,6 @@ def _alive(pid):
         return False
 
 
-def _catches(pid: int, sig) -> bool:
-    """Tell whether process pid has a handler for sig (SigCgt of /proc/PID/status)."""
-    try:
-        for ln in Path(f'/proc/{pid}/status').read_text().splitlines():
-            if ln.startswith('SigCgt:'):
-                return bool(int(ln.split()[1], 16) >> (int(sig) - 1) & 1)
-    except OSError:
-        pass
-    return False
-
-
 def _wait(pred, timeout):
     ev = threading.Event()
     end = time.monotonic() + timeout
@@ -512,7 +504,7 @@ def processes(c: Campaign):
                 # starting (~50 ms) and no Python program can catch it.
                 ok = _wait(lambda: p.poll() is not None or
                            (processes_mode and len(_children(p.pid)) >= 1) or
-                           (not processes_mode and _catches(p.pid, signal.SIGTERM)), 60)
+                           (not processes_mode and catches_signal(p.pid, signal.SIGTERM)), 60)
             else:
                 ok = _wait_commands(dom, p)
             if not ok:
@@ -593,7 +585,7 @@ def processes(c: Campaign):
                                  text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                  stdin=subprocess.DEVNULL)
             try:  # tools/__init__'s handlers (SIGTERM's SigCgt) take SIGINT too
-                if not _wait(lambda: _catches(p.pid, signal.SIGTERM) or p.poll() is not None,
+                if not _wait(lambda: catches_signal(p.pid, signal.SIGTERM) or p.poll() is not None,
                              60):
                     return False, 'never took SIGTERM'
                 t0 = time.monotonic()
