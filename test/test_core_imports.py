@@ -102,3 +102,24 @@ def test_layers_import_downwards(path):
     bad = sorted(m for m in package_imports(path)
                  if m != own and m in LAYERS and LAYERS[m] >= LAYERS.get(own, 4))
     assert not bad, f'{path.relative_to(PACKAGE)} ({own}) imports {bad}'
+
+
+def private_attribute_readers(attr: str):
+    """Return the package files (relative) whose code reads `<anything>.<attr>`."""
+    package = CORE.parent
+    found = set()
+    for path in sorted(package.rglob('*.py')):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        if any(isinstance(n, ast.Attribute) and n.attr == attr for n in ast.walk(tree)):
+            found.add(str(path.relative_to(package)))
+    return found
+
+
+def test_rclpy_private_overrides_are_read_in_one_helper():
+    """
+    Only ros/params.parameter_overrides reads rclpy's private Node._parameter_overrides.
+
+    Issue 11: "the override access in one commented helper". ros/managed.py read it a
+    second time for `autoactivate` until this test; with that line put back it fails.
+    """
+    assert private_attribute_readers('_parameter_overrides') == {'ros/params.py'}

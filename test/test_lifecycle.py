@@ -170,3 +170,26 @@ def test_a_destroyed_managed_node_leaves_the_graph():
         probe.destroy_node()
     finally:
         ctx.try_shutdown()
+
+
+@pytest.mark.parametrize('given, expected', [(None, True), ('false', False), ('true', True)])
+def test_autoactivate_read_from_the_overrides(given, expected):
+    """
+    `autoactivate` comes from the node's overrides (-p or a params file), default true.
+
+    It is read before it is declared, through ros/params.parameter_overrides. Broken on
+    purpose once: with the override ignored (always the default), the 'false' case failed.
+    """
+    with ros_graph() as (ctx, add):
+        args = ['--ros-args', '-p', f'autoactivate:={given}'] if given else []
+        node = add(DockingController(context=ctx, cli_args=args))
+        assert node.autoactivate is expected
+
+
+def test_autoactivate_of_the_wrong_type_is_refused():
+    """`-p autoactivate:=3` is a ParameterError naming the parameter, before ROS starts."""
+    from auv_docking.core.params import ParameterError
+    with ros_graph() as (ctx, add):
+        with pytest.raises(ParameterError, match=r'autoactivate: wrong type .* got 3'):
+            add(DockingController(context=ctx, cli_args=['--ros-args', '-p',
+                                                         'autoactivate:=3']))

@@ -19,6 +19,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from .events import overrides_count, params_files, start_events
 from .paramfiles import check_node_blocks
+from .params import parameter_overrides
 from ..core.params import ParameterError
 
 OK, FAILED = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -33,8 +34,7 @@ class ManagedNode(LifecycleNode):
         self._cli_args = kwargs.get('cli_args') or []
         self.configured = self.active = False
         self.refused = None  # the ParameterError of the last failed configure
-        given = self._parameter_overrides.get('autoactivate')
-        value = given.value if given is not None else autoactivate_default
+        value = parameter_overrides(self).get('autoactivate', autoactivate_default)
         if not isinstance(value, bool):
             raise ParameterError(f'autoactivate: wrong type (expected true or false, got '
                                  f'{value!r})')
