@@ -20,6 +20,7 @@ import contextlib
 import io
 import os
 from pathlib import Path
+import shutil
 import signal
 import socket
 import subprocess
@@ -38,8 +39,7 @@ BIN = Path(sys.executable).parent
 LO, _, HI = os.environ.get('AUV_DOCKING_TEST_DOMAINS', '140-149').partition('-')
 DOMAINS = list(range(int(LO), int(HI or LO) + 1))
 _next = [0]
-TMP = Path(tempfile.mkdtemp(prefix='fault_campaign_'))
-(TMP / 'tmp').mkdir()
+TMP = None  # the campaign's temporary folder: made by main(), removed when it ends
 
 
 def domain() -> int:
@@ -831,6 +831,17 @@ def main():
     ap.add_argument('--rate', type=float, default=5000.0, help='flood rate per topic [Hz]')
     ap.add_argument('--skip', nargs='*', default=[], help='areas to skip')
     args = ap.parse_args()
+    global TMP
+    TMP = Path(tempfile.mkdtemp(prefix='fault_campaign_'))
+    try:
+        return campaign(args)
+    finally:
+        shutil.rmtree(TMP, ignore_errors=True)
+
+
+def campaign(args) -> int:
+    """Run the areas args asks for in TMP; print the table; return the exit status."""
+    (TMP / 'tmp').mkdir()
     c = Campaign()
     t0 = time.monotonic()
     for area, fn in (('options', options), ('configs', configs), ('stamps', stamps),
@@ -842,8 +853,6 @@ def main():
     print()
     print(c.table())
     print(f'\nwall time {time.monotonic() - t0:.0f} s; figures: {c.figures}')
-    import shutil
-    shutil.rmtree(TMP, ignore_errors=True)
     bad = sum(t - g for t, g in c.rows.values())
     return 1 if bad else 0
 
