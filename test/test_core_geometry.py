@@ -2,8 +2,8 @@
 
 import math
 
-from auv_docking.core.geometry import (body_to_world, rot, skew, world_to_body, wrap_angle,
-                                       yaw_of_quaternion)
+from auv_docking.core.geometry import (body_to_world, quaternion_of_yaw, rot, skew,
+                                       world_to_body, wrap_angle, yaw_of_quaternion)
 from auv_docking.core.params import Scenario
 from auv_docking.core.stage1 import alpha_1
 from auv_docking.core.stage2 import distances
@@ -100,3 +100,16 @@ def test_yaw_of_quaternion(yaw):
     """Check yaw_of_quaternion inverts the planar quaternion (0, 0, sin(yaw/2), cos(yaw/2))."""
     got = yaw_of_quaternion(0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
     assert wrap_angle(got - yaw) == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize('yaw', [0.0, 0.4, -2.0, math.pi, 3.0, -3.0])
+def test_quaternion_of_yaw(yaw):
+    """
+    quaternion_of_yaw gives the unit (z, w) whose yaw is yaw, wrapped.
+
+    It is the one home of yaw -> quaternion (odometry, its CDR bytes, the vehicle marker).
+    Broken on purpose once: with sin(psi) instead of sin(psi / 2) every case but 0 failed.
+    """
+    z, w = quaternion_of_yaw(yaw)
+    assert z * z + w * w == pytest.approx(1.0, abs=1e-15)
+    assert wrap_angle(yaw_of_quaternion(0.0, 0.0, z, w) - yaw) == pytest.approx(0.0, abs=1e-12)

@@ -1,5 +1,5 @@
 """
-Planar geometry of the paper: S(), rotations, angle wrap, yaw of a quaternion.
+Planar geometry of the paper: S(), rotations, angle wrap, yaw and quaternion.
 
 The package's one home for these: angles are wrapped to (-pi, pi] by `wrap_angle`.
 
@@ -37,6 +37,12 @@ def wrap_angle(a: float) -> float:
 def yaw_of_quaternion(x: float, y: float, z: float, w: float) -> float:
     """Return the yaw [rad] of a unit quaternion (x, y, z, w): z-y'-x'' order, (-pi, pi]."""
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def quaternion_of_yaw(psi: float):
+    """Return (z, w) of the planar unit quaternion of yaw psi [rad] (x = y = 0)."""
+    h = 0.5 * psi
+    return math.sin(h), math.cos(h)
 
 
 @jitable

@@ -8,7 +8,7 @@ from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 
 from . import cdr
-from ..core.geometry import yaw_of_quaternion
+from ..core.geometry import quaternion_of_yaw, yaw_of_quaternion
 from ..core.supervisor import Stage
 
 NS = 1_000_000_000
@@ -76,8 +76,7 @@ def odom_msg(x, t_ns: int, vel=None, out=None) -> Odometry:
     msg.header.frame_id = 'odom'
     msg.child_frame_id = 'base_link'
     msg.pose.pose.position.x, msg.pose.pose.position.y = float(x[0]), float(x[1])
-    msg.pose.pose.orientation.z = math.sin(0.5 * x[2])
-    msg.pose.pose.orientation.w = math.cos(0.5 * x[2])
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = quaternion_of_yaw(x[2])
     u, v, w = vel if vel is not None else (x[3], x[4], x[5])
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = float(u), float(v)
     msg.twist.twist.angular.z = float(w)
@@ -222,9 +221,9 @@ def wrench_of_cdr(raw):
 
 def odom_cdr(x, t_ns: int, body: str = 'base_link') -> bytes:
     """Return the ground-truth Odometry bytes (odom -> body frame) of x, as odom_msg."""
-    h = 0.5 * x[2]
+    qz, qw = quaternion_of_yaw(x[2])
     return cdr.ODOMETRY.template('odom', body).pack(
-        t_ns, x[0], x[1], 0.0, 0.0, 0.0, math.sin(h), math.cos(h),
+        t_ns, x[0], x[1], 0.0, 0.0, 0.0, qz, qw,
         x[3], x[4], 0.0, 0.0, 0.0, x[5])
 
 

@@ -20,14 +20,13 @@ stamps (markers_rate_hz), latched (transient local), so a late viewer sees the s
 the three fixed markers are built once.
 """
 
-import math
-
 from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import convert
 from ..core import scene
+from ..core.geometry import quaternion_of_yaw
 
 NS = 'docking'
 TRANSPONDERS, PATH, CIRCLE, TRAIL, VEHICLE = range(5)
@@ -79,8 +78,7 @@ def scene_markers(station, switch_range: float, trail_xy, pose, frame: str, t_ns
         arrow = _marker(VEHICLE, Marker.ARROW, frame, t_ns, (0.1, 0.4, 0.9, 1.0), 1.0)
         x, y, psi = pose
         arrow.pose.position.x, arrow.pose.position.y = float(x), float(y)
-        arrow.pose.orientation.z = math.sin(0.5 * psi)
-        arrow.pose.orientation.w = math.cos(0.5 * psi)
+        arrow.pose.orientation.z, arrow.pose.orientation.w = quaternion_of_yaw(psi)
         arrow.scale.x, arrow.scale.y, arrow.scale.z = 4.0, 0.8, 0.8  # [m] length, width
         out.markers.append(arrow)
     return out
