@@ -58,6 +58,47 @@ def _core_imports(name, seen):
     return seen
 
 
+def test_estimator_flag_is_compiled_in():
+    """
+    Check that compiled code reads the estimator flag from the section's type.
+
+    jit.as_tuple gives an enabled estimator a NamedTuple type of its own, so numba
+    compiles a kernel for each value and jit.is_enabled is a constant in each: the
+    kernel without the estimator has none of its code (core.loop), nor its 4 states.
+    Shown here: compiled, a tuple of the enabled type whose field says False reads True.
+    Broken on purpose once: the overload returning section.enabled failed here.
+    """
+    from numba import njit
+    from auv_docking.core import loop
+    from auv_docking.core.jit import as_tuple, EstimatorOnT, EstimatorT, is_enabled
+    s_on, s_off = load_scenario('currents.yaml', []), load_scenario('anywhere_noisy.yaml', [])
+    on, off = as_tuple(s_on).estimator, as_tuple(s_off).estimator
+    assert type(on) is EstimatorOnT and type(off) is EstimatorT
+    flag = njit(lambda e: is_enabled(e))
+    assert flag(on._replace(enabled=False)) and not flag(off._replace(enabled=True))
+    assert is_enabled(s_on.estimator) and not is_enabled(s_off.estimator)  # Python: the field
+    assert (loop.state_size(s_on), loop.state_size(s_off)) == (loop.NX, loop.CUR)
+
+
+def test_kernel_folds_a_steady_current_only():
+    """
+    Check batch.kernel_scenario gives a steady current as its (x, y) at speed 0.
+
+    The kernel then computes no trigonometry for it in the loop; the floats are those of
+    the compiled current_at, so the runs are the same to the bit (identical_runs.py).
+    A rotating or swinging current is left as it is (it depends on t).
+    Broken on purpose once: folding the rotating one too failed here.
+    """
+    s = load_scenario('currents.yaml', ['current.x=0', 'current.y=0', 'current.speed=0.3',
+                                        'current.direction_deg=30'])
+    c = batch.kernel_scenario(s).current
+    assert (c.x, c.y, c.speed) == (*batch._current_at(batch.as_tuple(s).current, 0.0), 0.0)
+    assert (c.x, c.y) == pytest.approx((0.3 * math.cos(math.pi / 6), 0.15), abs=1e-15)
+    for sets in ({'current.rotation_rate': 6.0}, {'current.strength_amplitude': 0.2}):
+        s2 = s.with_values(sets)
+        assert batch.kernel_scenario(s2).current == batch.as_tuple(s2).current
+
+
 def test_kernel_cache_key_covers_its_sources():
     """
     Check batch.SOURCES (the numba cache key) lists every module the kernel is built from.

@@ -4,10 +4,14 @@ Batch closed loop compiled with numba: many runs of the continuous simulator at 
 The kernel `run_one` is `core.loop.run`, the continuous loop `simulate()` runs as Python,
 compiled with everything it calls (`jit.jitable`). Its helpers are inlined into it at
 numba IR level (`inline='always'`): a call copies the scenario tuple, which cost a
-third of the run time; the cold compile takes ~17 s, cached after. Numpy error
-model: a division by zero gives inf, which ends the run as a fault, rather than
-raising. Runs are spread over threads that release the GIL. Parameters come in as
-`jit.as_tuple(scenario)`. Tests check it against `simulate` run by run.
+third of the run time. It is compiled once per value of estimator.enabled (the flag
+is in the tuple's type: jit.is_enabled, jit.specialise), about a minute each from a
+cold cache here, cached after. Arrays in the hot loop are few (the noise row and the
+estimates go as tuples): each use of an array updates its reference count, and that
+was ~40 % of the kernel's time. Numpy error model: a division by zero gives inf, which
+ends the run as a fault, rather than raising. Runs are spread over threads that release
+the GIL, one at a time to whichever is free. Parameters come in as `kernel_scenario(s)`
+(`jit.as_tuple`). Tests check it against `simulate` run by run.
 
 Per run it also counts crossings of the transponder baseline t_l-t_r (a vehicle that
 passes between the transponders would hit the station) and records the position
@@ -28,6 +32,7 @@ from numba.core.errors import NumbaIRAssumptionWarning
 import numpy as np
 
 from . import loop
+from .current import current_at
 from .jit import as_tuple
 from .supervisor import EVENTS
 from .usbl import NOISE_COLS, noise_table
@@ -80,20 +85,36 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     events = np.full((n, len(EVENTS)), np.nan)
     final = np.full((n, 6), np.nan)
     tables = noise_tables(s.noise, s.sim.t_max, seeds)
-    st = as_tuple(s)
-    parts = np.array_split(np.arange(n), max(1, min(workers, n)))
+    st = kernel_scenario(s)
+    threads = max(1, min(workers, n))
 
-    def work(idx):
-        sl = slice(idx[0], idx[-1] + 1)
+    def work(sl):
         run_batch(x0s[sl], tables[sl], st, rec_every, traj[sl], events[sl], final[sl])
-    if len(parts) == 1:
-        work(parts[0])
-    else:
-        with ThreadPoolExecutor(len(parts)) as pool:
-            list(pool.map(work, parts))
+    if threads == 1:
+        work(slice(0, n))
+    else:  # one run at a time to whichever thread is free: long and short runs balance
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(work, [slice(i, i + 1) for i in range(n)]))
     out = {name: events[:, i] for i, name in enumerate(EVENTS)}
     out.update(final=final, traj=traj)
     return out
+
+
+def kernel_scenario(s):
+    """
+    Return scenario s as the kernel takes it (jit.as_tuple), with a steady current folded.
+
+    current_at of a steady current (no rotation, no strength swing) adds speed times the
+    direction's cos, sin to (x, y), several times per RK4 stage. Folded once here into
+    (x, y) at speed 0 by the compiled current_at itself, it gives the same floats with no
+    trigonometry in the loop.
+    """
+    st = as_tuple(s)
+    c = st.current
+    if c.rotation_rate == 0.0 and c.strength_amplitude == 0.0 and c.speed != 0.0:
+        x, y = _current_at(c, 0.0)
+        st = st._replace(current=c._replace(x=x, y=y, speed=0.0))
+    return st
 
 
 # loop.deriv is inlined (inline='always'; called, it copies the scenario tuple: +23 % of
@@ -102,6 +123,7 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
 warnings.filterwarnings('ignore', r"variable 'deriv_\S+' is not in scope",
                         NumbaIRAssumptionWarning)
 run_one = njit(cache=True, error_model='numpy')(loop.run)
+_current_at = njit(cache=True, error_model='numpy')(current_at)
 
 
 @njit(cache=True, nogil=True, error_model='numpy')

@@ -9,10 +9,18 @@ where a call would copy the scenario tuple (core.batch). Compiled code cannot ta
 frozen dataclasses: `as_tuple` turns a Scenario into nested NamedTuples with the same
 attribute names, so the law functions read `g.K1` or `s.station.t_l` alike in both
 worlds.
+
+A section with an enabled type in `_ON` (the current estimator) reaches compiled code
+with a NamedTuple type per value of its `enabled` flag, so `is_enabled` of it is a
+constant there: numba compiles a kernel for each value from the one source, and LLVM
+drops the code of the other value (the estimator off costs nothing in a campaign
+without it; core.loop). `specialise` goes further for a function with a version per
+value: only the chosen one is typed and compiled.
 """
 
 from collections import namedtuple
 from dataclasses import fields, is_dataclass
+import inspect
 
 try:  # numba is needed for the batch simulator only
     from numba.extending import register_jitable
@@ -53,6 +61,32 @@ def is_choice(value, literal: str) -> bool:
     return value == literal
 
 
+def is_enabled(section) -> bool:
+    """Return section.enabled; in compiled code a constant of the section's type (_ON)."""
+    return section.enabled
+
+
+def specialise(fn, on, off, section: str):
+    """
+    Make compiled calls of fn(..., s, ...) calls of on or off, as s.<section> is enabled.
+
+    fn is the Python dispatch (`on(...) if is_enabled(s.section) else off(...)`), with
+    the arguments of on and off, one of them the scenario s. Compiled, the section's
+    type carries the flag (as_tuple), so only the chosen one is typed, compiled and
+    inlined: the kernel of the other value has none of its code. Returns fn.
+    """
+    if HAVE_NUMBA:
+        k = list(inspect.signature(fn).parameters).index('s')
+
+        def pick(*args):
+            st = args[k]
+            flag = _flag_of(st.types[st.fields.index(section)])
+            return None if flag is None else (on if flag else off)
+        pick.__signature__ = inspect.signature(fn)  # numba checks it against on's and off's
+        overload(fn, inline='always')(pick)
+    return fn
+
+
 def buffer(n: int):
     """Return a work vector of n zeros: a list in Python (fast to index), an array compiled."""
     return [0.0] * n
@@ -74,6 +108,20 @@ if HAVE_NUMBA:
             code = CODES[literal.literal_value]
             return lambda value, literal: value == code
         return lambda value, literal: value == literal
+
+    @overload(is_enabled, inline='always')
+    def _is_enabled_compiled(section):
+        # The flag is in the type (as_tuple): a constant, so the other branch is dropped.
+        flag = _flag_of(section)
+        if flag is None:
+            return lambda section: section.enabled
+        return (lambda section: True) if flag else (lambda section: False)
+
+
+def _flag_of(section_type):
+    """Return the flag (True, False) a section's numba type carries, None if it has none."""
+    cls = getattr(section_type, 'instance_class', None)
+    return True if cls in _ON.values() else (False if cls in _OFF else None)
 
 
 def _tuple_type(cls):
@@ -97,18 +145,23 @@ UsblT = _tuple_type(SECTIONS['usbl'])
 SafetyT = _tuple_type(SECTIONS['safety'])
 EstimatorT = _tuple_type(SECTIONS['estimator'])
 ScenarioT = _tuple_type(Scenario)
+# Sections whose enabled flag is in their type (`is_enabled`, `as_tuple`): enabled, off.
+EstimatorOnT = namedtuple('EstimatorOnT', EstimatorT._fields)
+_ON = {'Estimator': EstimatorOnT}
 _TYPES = {'Vehicle': VehicleT, 'Actuation': ActuationT, 'Station': StationT,
           'Stage1': Stage1T, 'Stage2': Stage2T, 'Supervisor': SupervisorT,
           'Initial': InitialT, 'Noise': NoiseT, 'Current': CurrentT, 'Sim': SimT,
           'Approach': ApproachT, 'Usbl': UsblT, 'Safety': SafetyT, 'Estimator': EstimatorT,
           'Scenario': ScenarioT}
+_OFF = (EstimatorT,)
 
 
 def as_tuple(obj):
     """Return a parameter dataclass (or a whole Scenario) as nested NamedTuples."""
     if not is_dataclass(obj):
         return obj
-    cls = _TYPES[type(obj).__name__]
+    name = type(obj).__name__
+    cls = _ON[name] if name in _ON and obj.enabled else _TYPES[name]
     vals = []
     for f in fields(obj):
         v = getattr(obj, f.name)

@@ -20,7 +20,9 @@ Augmented state X (NX numbers), with the offset of each part:
     OBS      station observer c_x, c_y [m], b [rad] (core.observer) 3
     CUR      current estimator u_hat, v_hat [m/s], c_sx, c_sy [m/s]  4
              (core.current: predicted over-ground velocity, station-frame current)
-A part that is off (no filter, no observer, no estimator, not homing) keeps its value.
+A part that is off (no filter, no observer, not homing) keeps its value. Without the
+estimator X ends before CUR (`state_size`), and compiled, `jit.is_enabled` makes the
+estimator's branches constants: the kernel without it is compiled without them.
 
 With estimator.enabled the laws are core.current's compensated ones on the estimate
 (as controller.law_current in ZOH mode), and the decline decision
@@ -34,13 +36,13 @@ from .actuation import applied, filter_rate
 from .approach import homing_law, l_bar_rates, virtual_fixes
 from .current import (authority_limit, bearing, current_at, decline_update, hold_fixes,
                       rates as current_rates, stage1_law_c, stage2_law_c, to_body)
-from .jit import buffer, is_choice, jitable
+from .jit import buffer, is_choice, is_enabled, jitable, specialise
 from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
 from .stage1 import alpha_1, stage1_law
 from .stage2 import distances, profile_at, profile_duration, stage2_law
 from .supervisor import crosses, DECLINED, DOCKED, FAULT, HOMING, homing_step, STAGE1, \
     STAGE2, switch, threshold
-from .usbl import baseline, dock_position, measure, noise_row, range_to_dock
+from .usbl import baseline, dock_position, measure, noise_row, noise_sample, range_to_dock
 from .vehicle import dynamics, rk4
 
 PLANT, PSI_V, PSI_W, FILTER, L_X_BAR, L_Y_BAR, OBS, CUR, NX = 0, 6, 10, 12, 15, 16, 17, 20, 24
@@ -82,6 +84,12 @@ def _stage1_terms(a):
 
 
 @jitable(inline='always')
+def psi_hat(X):
+    """Return the stage-2 estimates (psi_hat_v, psi_hat_w) in X as tuples (no array views)."""
+    return (X[PSI_V], X[PSI_V + 1], X[PSI_V + 2], X[PSI_V + 3]), (X[PSI_W], X[PSI_W + 1])
+
+
+@jitable(inline='always')
 def deriv(X, t: float, p, s, out):
     """
     Write X_dot into out; return (tau_cmd, tau, measurement, law terms) (`rk4`'s f).
@@ -92,16 +100,12 @@ def deriv(X, t: float, p, s, out):
     """
     stage, side, prof, nz, hold = p
     m, m_raw = sense(X, s, nz, t)
-    for i in range(NX):
+    for i in range(len(out)):
         out[i] = 0.0
     if observer_on(s.usbl):
         out[OBS], out[OBS + 1], out[OBS + 2] = observer_rates(
             (X[OBS], X[OBS + 1], X[OBS + 2]), m_raw, t, s.usbl)
-    est = s.estimator.enabled
-    if est:
-        tau_cmd, z = _law_current(X, t, p, m, s, out)
-    else:
-        tau_cmd, z = _law(X, t, p, m, s, out)
+    tau_cmd, z = law(X, t, p, m, s, out)
     filtering = stage == STAGE2 and s.actuation.filter_cutoff > 0.0
     y = (X[FILTER], X[FILTER + 1], X[FILTER + 2])
     tau = applied(tau_cmd, y, filtering, s.actuation)
@@ -109,7 +113,7 @@ def deriv(X, t: float, p, s, out):
         X, tau, s.vehicle, current_at(s.current, t))
     if filtering:
         out[FILTER], out[FILTER + 1], out[FILTER + 2] = filter_rate(tau_cmd, y, s.actuation)
-    if est:  # the estimator sees the raw DVL velocity and the applied wrench
+    if is_enabled(s.estimator):  # the estimator sees the raw DVL and the applied wrench
         out[CUR], out[CUR + 1], out[CUR + 2], out[CUR + 3] = current_rates(
             (X[CUR], X[CUR + 1], X[CUR + 2], X[CUR + 3]), m.u, m.v, m.w, tau,
             bearing(m.t_l, m.t_r), s.vehicle, s.estimator)
@@ -132,8 +136,8 @@ def _law(X, t: float, p, m, s, out):
                                                  s.approach)
     elif stage == STAGE2:
         l_d = profile_at(prof[0], prof[1], prof[2], t)
-        b = stage2_law(m.t_l, m.t_r, m.u, m.v, m.w, X[PSI_V:PSI_V + 4], X[PSI_W:PSI_W + 2],
-                       l_d, s.stage2, s.vehicle)
+        pv, pw = psi_hat(X)
+        b = stage2_law(m.t_l, m.t_r, m.u, m.v, m.w, pv, pw, l_d, s.stage2, s.vehicle)
         tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
         out[PSI_V], out[PSI_V + 1], out[PSI_V + 2], out[PSI_V + 3] = b.psi_hat_v_dot
         out[PSI_W], out[PSI_W + 1] = b.psi_hat_w_dot
@@ -141,7 +145,7 @@ def _law(X, t: float, p, m, s, out):
     return tau_cmd, z
 
 
-@jitable  # called, estimator on only: inlined as well, the cold compile took 1.8x
+@jitable(inline='always')
 def _law_current(X, t: float, p, m, s, out):
     """
     Return (tau_cmd, law terms) with the current estimate counteracted (core.current).
@@ -166,18 +170,33 @@ def _law_current(X, t: float, p, m, s, out):
         tau_cmd, z = (a.tau_u, 0.0, a.tau_w), _stage1_terms(a)
     elif stage == STAGE2:
         l_d = profile_at(prof[0], prof[1], prof[2], t)
-        b = stage2_law_c(m.t_l, m.t_r, u, v, m.w, cb, X[PSI_V:PSI_V + 4],
-                         X[PSI_W:PSI_W + 2], l_d, s.stage2, s.vehicle)
+        pv, pw = psi_hat(X)
+        b = stage2_law_c(m.t_l, m.t_r, u, v, m.w, cb, pv, pw, l_d, s.stage2, s.vehicle)
         tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
         out[PSI_V], out[PSI_V + 1], out[PSI_V + 2], out[PSI_V + 3] = b.psi_hat_v_dot
         out[PSI_W], out[PSI_W + 1] = b.psi_hat_w_dot
         z = (NAN, NAN, NAN, NAN, NAN, b.z6[0], b.z6[1], b.z7, b.z8[0], b.z8[1], b.z9, l_d[0])
     elif stage == DECLINED:  # hold the hold point, bow into the current (no adaptation)
         vl, vr = hold_fixes(m.t_l, m.t_r, hold, cb)
-        b = stage2_law_c(vl, vr, u, v, m.w, cb, X[PSI_V:PSI_V + 4], X[PSI_W:PSI_W + 2],
-                         (0.0, 0.0, 0.0), s.stage2, s.vehicle)
+        pv, pw = psi_hat(X)
+        b = stage2_law_c(vl, vr, u, v, m.w, cb, pv, pw, (0.0, 0.0, 0.0), s.stage2, s.vehicle)
         tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
     return tau_cmd, z
+
+
+def law(X, t: float, p, m, s, out):
+    """
+    Return (tau_cmd, law terms): core.current's laws with the estimator, else the paper's.
+
+    Compiled, only the one the estimator section's type picks is compiled and inlined
+    (jit.specialise): the kernel without the estimator has none of _law_current.
+    """
+    if is_enabled(s.estimator):
+        return _law_current(X, t, p, m, s, out)
+    return _law(X, t, p, m, s, out)
+
+
+specialise(law, _law_current, _law, 'estimator')
 
 
 @jitable
@@ -185,12 +204,12 @@ def locate(X, t: float, h: float, p, s, k1, thr: float, w):
     """Return (h*, X(t + h*)) where the range crosses thr [m] inside the step of h [s]."""
     a, fa = 0.0, range_of(X, sense(X, s, p[3], t)[0], s) - thr
     b = h
-    Xb = rk4(deriv, X, t, b, p, s, k1, w, buffer(NX))
+    Xb = rk4(deriv, X, t, b, p, s, k1, w, buffer(len(X)))
     fb = range_of(Xb, sense(Xb, s, p[3], t + b)[0], s) - thr
     for _ in range(60):
         c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
-        Xc = rk4(deriv, X, t, c, p, s, k1, w, buffer(NX))
+        Xc = rk4(deriv, X, t, c, p, s, k1, w, buffer(len(X)))
         fc = range_of(Xc, sense(Xc, s, p[3], t + c)[0], s) - thr
         if fc > 0.0:
             a, fa = c, fc
@@ -220,10 +239,16 @@ def record(row, t: float, X, tau_cmd, tau, stage: int, rng: float, m, z, est: bo
         row[C_TERMS + 18], row[C_TERMS + 19] = X[CUR + 2], X[CUR + 3]
 
 
+@jitable(inline='always')
+def state_size(s) -> int:
+    """Return the length of X: NX with the current estimator, else without its CUR part."""
+    return NX if is_enabled(s.estimator) else CUR
+
+
 @jitable
 def initial_state(x0, s, nz):
     """Return X at t = 0 from plant state x0 (estimates offset as in Section 4)."""
-    X = buffer(NX)
+    X = buffer(state_size(s))
     for i in range(6):
         X[i] = x0[i]
     k_psi = 1.0 + s.stage2.psi_offset  # stage2.initial_estimates
@@ -234,7 +259,8 @@ def initial_state(x0, s, nz):
     m0 = measure(X, s, nz)
     X[L_Y_BAR] = abs(distances(m0.t_l, m0.t_r)[1])  # l_y_bar(0): the first fix
     X[OBS], X[OBS + 1], X[OBS + 2] = from_fixes(m0.t_l, m0.t_r)
-    X[CUR], X[CUR + 1] = m0.u, m0.v  # current.initial: the measured velocity, no current
+    if is_enabled(s.estimator):  # current.initial: the measured velocity, no current
+        X[CUR], X[CUR + 1] = m0.u, m0.v
     return X
 
 
@@ -262,18 +288,20 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
     stage = HOMING if is_choice(s.approach.mode, 'anywhere') else STAGE1
     side, prof = 0.0, (0.0, 0.0, 1.0)
     t_hand, t_switch, t_dock = NAN, NAN, NAN
-    est, v_lim = s.estimator.enabled, authority_limit(s.vehicle, s.actuation)
+    est, v_lim = is_enabled(s.estimator), authority_limit(s.vehicle, s.actuation)
     left, hold, t_decl, r_decl = stage, (0.0, 0.0), NAN, NAN
     dock = dock_position(s.station)
     t, tau_last = 0.0, (0.0, 0.0, 0.0)
-    have_prev, Xp, tp, hp, pp = False, X, 0.0, 0.0, (stage, side, prof, table[0], hold)
+    nz0 = noise_sample(table, 0.0, rate)
+    have_prev, Xp, tp, hp, pp = False, X, 0.0, 0.0, (stage, side, prof, nz0, hold)
     p_last = (X[0], X[1])
     crossings, k, j = 0, 0, 0
-    work = (buffer(NX), buffer(NX), buffer(NX), buffer(NX))
-    kbuf, xbuf, nb = (buffer(NX), buffer(NX)), (buffer(NX), buffer(NX)), 0  # alternating
+    n = len(X)
+    work = (buffer(n), buffer(n), buffer(n), buffer(n))
+    kbuf, xbuf, nb = (buffer(n), buffer(n)), (buffer(n), buffer(n)), 0  # alternating
     k1p = kbuf[1]
     while True:
-        nz = noise_row(table, t, rate)
+        nz = noise_sample(table, t, rate)
         if est:  # decline / resume on step bounds (core.current)
             stage, left, hold = decline_check(X, t, stage, left, hold, nz, s, v_lim)
             if stage == DECLINED:
@@ -309,7 +337,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
             have_prev = False
             p_last = (X[0], X[1])
             continue
-        for i in range(NX):
+        for i in range(n):
             if not math.isfinite(X[i]):
                 stage = FAULT
         if k < log.shape[0]:

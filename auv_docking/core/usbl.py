@@ -108,6 +108,18 @@ def noise_row(table: np.ndarray, t: float, rate_hz: float):
     return table[k]
 
 
+@jitable(inline='always')
+def noise_sample(table: np.ndarray, t: float, rate_hz: float):
+    """
+    Return `noise_row` as a tuple of its NOISE_COLS numbers.
+
+    Compiled, a tuple of floats is not an array view, whose reference count the kernel
+    would update at every use (core.loop).
+    """
+    r = noise_row(table, t, rate_hz)
+    return (r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7])
+
+
 @jitable
 def measure(x, s: Scenario, nz=None, t: float = 0.0) -> Measurement:
     """
