@@ -83,10 +83,14 @@
     estimator:          # the controller's onboard current estimate (core.current)
       enabled: true
       velocity_gain: 1.0    # [1/s] observer gain on the over-ground velocity error
-      current_gain: 0.5     # [1/s] adaptation gain of the current estimate
+      current_gain: 1.5     # [1/s] adaptation gain of the current estimate
       decline: true         # decline when the cross-track current exceeds the authority
       decline_ratio: 0.95   # [-] of the authority limit
       resume_ratio: 0.85    # [-] hysteresis
       settle_time: 30.0     # [s] no decision before the estimate has run this long
       hold_margin: 10.0     # [m] declined: hold >= switch_range + this; stage 1 committed inside
       filter_velocity: true # laws use the estimator's over-ground velocity, not the raw DVL
+      decline_filter: 15.0  # [s] low-pass of the cross-track estimate the decline decides on
+      guard_lateral: 0.15   # [m] stage 2 crossing guard: from this |l_y| ...
+      guard_band: 0.15      # [m] ... over this band ...
+      guard_standoff: 1.0   # [m] ... l_xd is held up to this far off the baseline

@@ -276,3 +276,73 @@ def test_hold_point_and_fixes():
     ts = (0.5 * (t_l[0] + t_r[0]), 0.5 * (t_l[1] + t_r[1]))
     off = cur.to_body(p, b)
     assert mid == pytest.approx((ts[0] + off[0], ts[1] + off[1]), abs=1e-9)
+
+
+def test_decline_filter_is_first_order_and_rate_free():
+    """
+    The decline's low-pass: exact first order, the same at any step, off at T = 0.
+
+    A held input c from y: y + (1 - exp(-h/T))(c - y); two steps of h/2 give one step
+    of h to rounding (the loop updates it every 0.01 s, the node every control period),
+    T = 15 s by default. Broken on purpose once: 1 - exp(-h/T) -> h/T (Euler): the
+    6 s step gave 0.092 against 0.0793.
+    """
+    e = Estimator(enabled=True)
+    assert e.decline_filter == 15.0
+    y = cur.decline_filtered(0.02, 0.2, 6.0, e)
+    assert y == pytest.approx(0.02 + (1.0 - math.exp(-6.0 / 15.0)) * 0.18, abs=1e-15)
+    half = cur.decline_filtered(cur.decline_filtered(0.02, 0.2, 3.0, e), 0.2, 3.0, e)
+    assert half == pytest.approx(y, abs=1e-15)
+    assert cur.decline_filtered(0.02, 0.2, 0.0, e) == 0.02
+    assert cur.decline_filtered(0.02, 0.2, 1.0, Estimator(decline_filter=0.0)) == 0.2
+
+
+def moving_fixes(t, p0, vel, psi):
+    """Return the body fixes at time t of a vehicle at p0 + vel t (world), heading psi."""
+    return transponders_body((p0[0] + vel[0] * t, p0[1] + vel[1] * t), psi, S.station)
+
+
+def test_crossing_guard_reference():
+    """
+    The stage-2 crossing guard: l_d itself below guard_lateral, off the baseline above.
+
+    Below guard_lateral (0.15 m), or with l_xd >= 1 m, the reference is l_d, the very
+    tuple. At |l_y| >= 0.3 m with the profile at 0 it holds 1 m ahead of the baseline,
+    on the side the profile came from (-1 m from behind). In the band its derivative is
+    exact and, at constant velocity (l_y_ddot = 0, the term it neglects), its second
+    too: central differences along a straight run at 0.05 m/s sideways, heading 5 deg off.
+    Broken on purpose once: l_y_dot's sign flipped (d|l_y|/dt): the first-derivative
+    check failed (-0.0047 against -0.173 m/s).
+    """
+    e = Estimator(enabled=True, guard_standoff=1.0)  # as config/currents.yaml (default off)
+    t_l, t_r = moving_fixes(0.0, (0.1, 3.0), (0.0, 0.0), math.radians(-90.0))
+    l_d = (2.0, -0.1, 0.01)
+    assert cur.guard_reference(l_d, 5.0, t_l, t_r, 0.0, 0.0, e) is l_d  # l_y = -0.1 m
+    t_l, t_r = moving_fixes(0.0, (0.5, 0.3), (0.0, 0.0), math.radians(-90.0))
+    g = cur.guard_reference((0.0, 0.0, 0.0), 5.0, t_l, t_r, 0.0, 0.0, e)
+    assert g == pytest.approx((1.0, 0.0, 0.0), abs=1e-12)
+    g = cur.guard_reference((0.0, 0.0, 0.0), -5.0, t_l, t_r, 0.0, 0.0, e)
+    assert g == pytest.approx((-1.0, 0.0, 0.0), abs=1e-12)
+    assert cur.guard_reference(l_d, 5.0, t_l, t_r, 0.0, 0.0,
+                               Estimator(guard_standoff=0.0)) is l_d
+    near = (0.5, -0.1, 0.01)
+    assert cur.guard_reference(l_d, 5.0, t_l, t_r, 0.0, 0.0, e) is l_d  # l_xd 2 m >= 1 m
+    assert cur.guard_reference(near, 5.0, t_l, t_r, 0.0, 0.0, e)[0] == pytest.approx(
+        0.5 + 1.0 * 0.5 ** 3, abs=1e-12)
+    # in the band: the vehicle drifts across at 0.05 m/s, l_xd follows a parabola
+    psi = math.radians(-95.0)
+    vel = (0.05, -0.02)  # world [m/s]
+    c, s = math.cos(psi), math.sin(psi)
+    u, v = c * vel[0] + s * vel[1], -s * vel[0] + c * vel[1]
+
+    def ref(t):
+        t_l, t_r = moving_fixes(t, (0.2, 1.0), vel, psi)
+        return cur.guard_reference((0.8 - 0.1 * t + 0.02 * t * t, -0.1 + 0.04 * t, 0.04),
+                                   5.0, t_l, t_r, u, v, e)
+    for t in (0.2, 1.0, 1.6):
+        assert 0.15 < abs(cur.distances(*moving_fixes(t, (0.2, 1.0), vel, psi))[1]) < 0.3
+        h = 1e-4
+        rp, rm, r0 = ref(t + h), ref(t - h), ref(t)
+        assert (rp[0] - rm[0]) / (2 * h) == pytest.approx(r0[1], abs=1e-6)
+        assert (rp[1] - rm[1]) / (2 * h) == pytest.approx(r0[2], abs=1e-5)
+        assert r0[0] > 0.8 - 0.1 * t + 0.02 * t * t  # held further off than l_xd

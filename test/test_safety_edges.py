@@ -631,12 +631,16 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
 
 
 def started_with_current(stage_from, c_x, t_start=0.0):
-    """Return (controller state in stage 1 or homing with current estimate (c_x, 0), t)."""
+    """
+    Return (controller state in stage 1 or homing with current estimate (c_x, 0), t).
+
+    The decline's low-passed estimate (cur[10], current.decline_filtered) is c_x as well.
+    """
     from dataclasses import replace
     s = EST if stage_from == Stage.STAGE1 else EST.with_values({'approach.mode': 'anywhere'})
     cs = controller.initial_state(s, started=True)
     assert cs.sup.stage == stage_from
-    cs = replace(cs, cur=(40.0, 1.0, 0.0, c_x, 0.0, 1.0, 0.0, 0.0, 0.0, t_start))
+    cs = replace(cs, cur=(40.0, 1.0, 0.0, c_x, 0.0, 1.0, 0.0, 0.0, 0.0, t_start, c_x))
     return cs, s
 
 
@@ -660,7 +664,8 @@ def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stag
     assert d.sup.stage == Stage.DECLINED and d.declined_from == stage_from
     assert d.sup.reason.startswith(cur.REASON) and d.hold == cur.hold_point(
         m.t_l, m.t_r, 35.0)
-    back = controller.decline_step(replace(d, cur=cs.cur[:3] + (0.1,) + cs.cur[4:]), m,
+    low = cs.cur[:3] + (0.1,) + cs.cur[4:10] + (0.1,)  # estimate and low-pass 0.1 m/s
+    back = controller.decline_step(replace(d, cur=low), m,
                                    41.0, s)
     assert back.sup.stage == stage_from and back.sup.reason.startswith('resumed')
     late, _ = started_with_current(stage_from, 0.95 * v_lim + 1e-3, t_start=30.0)

@@ -38,7 +38,8 @@ class ControllerState:
     l_y_bar: float = 0.0  # [m] low-passed |l_y| of the hand-over, from the first fix
     obs: observer.Memory | None = None  # station observer, between steps
     cur: tuple | None = None  # current estimator: t, u_hat, v_hat, c_sx, c_sy, u, v, w, b,
-    #                           t_start (SI; core.current), None until its first step
+    #                           t_start, c_f (the decline's low-passed c_sx; SI;
+    #                           core.current), None until its first step
     declined_from: Stage | None = None  # the stage a decline left (resumed after)
     hold: tuple | None = None  # [m] declined: hold point, station frame
 
@@ -108,9 +109,11 @@ def law_current(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: 
     if stage == Stage.STAGE1:
         terms = cur.stage1_law_c(m.t_l, m.t_r, m.u, m.v, m.w, cb, s.stage1, s.vehicle)
         return (terms.tau_u, 0.0, terms.tau_w), terms
-    if stage == Stage.STAGE2:
+    if stage == Stage.STAGE2:  # l_xd held off the baseline while |l_y| is large (guard)
+        l_d = cur.guard_reference(cs.profile.at(t), cs.profile.l0, m.t_l, m.t_r, m.u, m.v,
+                                  s.estimator)
         terms = cur.stage2_law_c(m.t_l, m.t_r, m.u, m.v, m.w, cb, cs.psi_hat_v, cs.psi_hat_w,
-                                 cs.profile.at(t), s.stage2, s.vehicle)
+                                 l_d, s.stage2, s.vehicle)
         return (terms.tau_u, terms.tau_v, terms.tau_w), terms
     if stage == Stage.DECLINED:
         vl, vr = cur.hold_fixes(m.t_l, m.t_r, cs.hold, cb)
@@ -132,6 +135,7 @@ def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario)
     o = cs.cur
     if o is None:
         x, t0 = cur.initial(m.u, m.v), t
+        c_f = x[2]
     else:
         h, t0 = t - o[0], o[9]
         if 0.0 <= h <= s.safety.velocity_timeout:
@@ -139,7 +143,8 @@ def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario)
                          s.estimator)
         else:
             x = (m.u, m.v, o[3], o[4])
-    return replace(cs, cur=(t, *x, m.u, m.v, m.w, b, t0))
+        c_f = cur.decline_filtered(o[10], x[2], h, s.estimator)
+    return replace(cs, cur=(t, *x, m.u, m.v, m.w, b, t0, c_f))
 
 
 def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
@@ -147,20 +152,20 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     stage = cs.sup.stage
     if stage not in (Stage.HOMING, Stage.STAGE1, Stage.DECLINED):
         return cs
-    c = current_estimate(cs)
+    c_x = cs.cur[10]  # the low-passed cross-track estimate (current.decline_filtered)
     v_lim = cur.authority_limit(s.vehicle, s.actuation)
     code = sup.STAGE_CODE[stage]
     left = sup.STAGE_CODE[cs.declined_from] if cs.declined_from is not None else code
     new, left, hold = cur.decline_update(
-        code, left, cs.hold, c[0], t - cs.cur[9], range_to_dock(m.t_l, m.t_r), m.t_l, m.t_r,
+        code, left, cs.hold, c_x, t - cs.cur[9], range_to_dock(m.t_l, m.t_r), m.t_l, m.t_r,
         s.supervisor.switch_range, s.estimator, v_lim)
     if new == code:
         return cs
     if new == sup.DECLINED:
-        why = (f'{cur.REASON}: cross-track current {abs(c[0]):.3f} m/s >= '
+        why = (f'{cur.REASON}: cross-track current {abs(c_x):.3f} m/s >= '
                f'{s.estimator.decline_ratio} x authority limit {v_lim:.3f} m/s')
         return replace(cs, sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold)
-    why = (f'resumed: cross-track current {abs(c[0]):.3f} m/s <= '
+    why = (f'resumed: cross-track current {abs(c_x):.3f} m/s <= '
            f'{s.estimator.resume_ratio} x authority limit {v_lim:.3f} m/s')
     return replace(cs, sup=sup.resume(cs.sup, cs.declined_from, t, why))
 

@@ -64,8 +64,8 @@ below the force that holds the vehicle against a current.
 import math
 
 from .jit import jitable
-from .stage1 import Stage1Terms
-from .stage2 import stage2_law_c  # noqa: F401 (its home is stage 2; named here too)
+from .stage1 import alpha_1, Stage1Terms
+from .stage2 import distances, stage2_law_c  # noqa: F401 (stage2_law_c: its home is stage 2)
 from .supervisor import DECLINED
 
 REASON = 'current_exceeds_authority'
@@ -239,6 +239,74 @@ def stage1_law_c(t_l, t_r, u: float, v: float, w: float, cb, g, veh) -> Stage1Te
     omega_d_dot = Om_dot * rho + Om * rho_dot + g.K3 * (V_d * rx / U) * (Om_r - w)
     tau_w = dw * w + veh.J * (omega_d_dot + V_d * z3[1] - g.K4 * z4)
     return Stage1Terms(z1, z2, z3, z4, (vdx, vdy), vd_dot, omega_d, omega_d_dot, tau_u, tau_w)
+
+
+@jitable
+def decline_filtered(y: float, cross: float, h: float, e) -> float:
+    """
+    Return the low-passed cross-track estimate the decline decides on, h [s] after y.
+
+    First order, exact for an input held over h: y + (1 - exp(-h / T)) (cross - y),
+    T = estimator.decline_filter (0: the estimate itself). The estimate carries the DVL
+    noise at its own bandwidth (std ~0.013 m/s, 6 % of the limit, with Section 4's
+    0.1 m/s); the 15 s low-pass takes it to ~0.002 m/s, so that a 90 % current stays
+    below decline_ratio and a current beyond the limit declines (docs/currents.md).
+    The same at any step: the continuous loop updates it on step bounds, the discrete
+    controller per control period.
+    """
+    if e.decline_filter == 0.0:
+        return cross
+    return y + (1.0 - math.exp(-max(h, 0.0) / e.decline_filter)) * (cross - y)
+
+
+@jitable
+def guard_reference(l_d, l0: float, t_l, t_r, u: float, v: float, e):
+    """
+    Return stage 2's l_xd reference (l_xd, l_xd_dot, l_xd_ddot) with the crossing guard.
+
+    Ours: near the authority limit the sway thruster may not remove l_y before the l_xd
+    profile reaches the baseline, and l_x = 0 with |l_y| > dock_range passes between
+    the transponders (it docks from the far side, if at all). The guard holds the
+    reference off the baseline on the side it approaches from (the sign k of l0): with
+    sigma(|l_y|) = guard_standoff s3((|l_y| - guard_lateral) / guard_band), s3 the
+    cubic smoothstep (0 below, 1 above the band), p = k l_xd and q = 1 - p / w
+    (w = guard_standoff), the reference is k (p + sigma q^3) while p < w: sigma at
+    p = 0, and l_xd with its first two derivatives at p = w. It is l_d itself, the very
+    tuple, while |l_y| <= guard_lateral or p >= w (so a run that reaches the baseline
+    aligned, or no current at all, is unchanged bit for bit). u, v: the over-ground body
+    velocity the law sees; l_y_dot = s u - c v (c, s of alpha_1: l_dot = -R_a v, stage2
+    module docstring), so l_xd_dot is exact; l_xd_ddot neglects sigma' l_y_ddot (no
+    accelerations are measured), the only term of eq. (33) the guard adds while it acts.
+    """
+    w = e.guard_standoff
+    if w == 0.0:
+        return l_d
+    k = 1.0 if l0 >= 0.0 else -1.0
+    p = k * l_d[0]
+    if p >= w:
+        return l_d
+    l_x, l_y = distances(t_l, t_r)
+    r = (abs(l_y) - e.guard_lateral) / e.guard_band
+    if r <= 0.0:
+        return l_d
+    a1 = alpha_1(t_l, t_r)
+    ly_dot = math.sin(a1) * u - math.cos(a1) * v
+    if r >= 1.0:
+        sg, sg1, sg2 = w, 0.0, 0.0
+    else:
+        sg = w * r * r * (3.0 - 2.0 * r)
+        sg1 = w * 6.0 * r * (1.0 - r) / e.guard_band  # d sigma / d|l_y|
+        sg2 = w * 6.0 * (1.0 - 2.0 * r) / (e.guard_band * e.guard_band)
+    d_abs = ly_dot if l_y >= 0.0 else -ly_dot  # d|l_y|/dt
+    sd, sdd = sg1 * d_abs, sg2 * d_abs * d_abs
+    pd, pdd = k * l_d[1], k * l_d[2]
+    q = 1.0 - p / w
+    qd, qdd = -pd / w, -pdd / w
+    g = p + sg * q ** 3
+    gd = pd + sd * q ** 3 + 3.0 * sg * q * q * qd
+    gdd = pdd + sdd * q ** 3 + 6.0 * sd * q * q * qd + sg * (6.0 * q * qd * qd
+                                                             + 3.0 * q * q * qdd)
+    return k * g, k * gd, k * gdd
 
 
 @jitable

@@ -34,8 +34,9 @@ import math
 
 from .actuation import applied, filter_rate
 from .approach import homing_law, l_bar_rates, virtual_fixes
-from .current import (authority_limit, bearing, current_at, decline_update, hold_fixes,
-                      rates as current_rates, stage1_law_c, stage2_law_c, to_body)
+from .current import (authority_limit, bearing, current_at, decline_filtered, decline_update,
+                      guard_reference, hold_fixes, rates as current_rates, stage1_law_c,
+                      stage2_law_c, to_body)
 from .jit import buffer, is_choice, is_enabled, jitable, specialise
 from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
 from .stage1 import alpha_1, stage1_law
@@ -168,8 +169,9 @@ def _law_current(X, t: float, p, m, s, out):
                                                      s.approach)
         a = stage1_law_c(t_l, t_r, u, v, m.w, cb, s.stage1, s.vehicle)
         tau_cmd, z = (a.tau_u, 0.0, a.tau_w), _stage1_terms(a)
-    elif stage == STAGE2:
-        l_d = profile_at(prof[0], prof[1], prof[2], t)
+    elif stage == STAGE2:  # l_xd held off the baseline while |l_y| is large (the guard)
+        l_d = guard_reference(profile_at(prof[0], prof[1], prof[2], t), prof[0], m.t_l, m.t_r,
+                              u, v, s.estimator)
         pv, pw = psi_hat(X)
         b = stage2_law_c(m.t_l, m.t_r, u, v, m.w, cb, pv, pw, l_d, s.stage2, s.vehicle)
         tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
@@ -265,12 +267,17 @@ def initial_state(x0, s, nz):
 
 
 @jitable(inline='always')
-def decline_check(X, t: float, stage: int, left: int, hold, nz, s, v_lim: float):
-    """Return (stage, the stage a decline left, hold point) on a step bound (estimator on)."""
+def decline_check(X, t: float, stage: int, left: int, hold, nz, s, v_lim: float,
+                  c_f: float):
+    """
+    Return (stage, the stage a decline left, hold point) on a step bound (estimator on).
+
+    c_f [m/s]: the low-passed cross-track estimate (current.decline_filtered).
+    """
     if stage != HOMING and stage != STAGE1 and stage != DECLINED:
         return stage, left, hold
     m = sense(X, s, nz, t)[0]
-    return decline_update(stage, left, hold, X[CUR + 2], t, range_to_dock(m.t_l, m.t_r),
+    return decline_update(stage, left, hold, c_f, t, range_to_dock(m.t_l, m.t_r),
                           m.t_l, m.t_r, s.supervisor.switch_range, s.estimator, v_lim)
 
 
@@ -290,6 +297,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
     t_hand, t_switch, t_dock = NAN, NAN, NAN
     est, v_lim = is_enabled(s.estimator), authority_limit(s.vehicle, s.actuation)
     left, hold, t_decl, r_decl = stage, (0.0, 0.0), NAN, NAN
+    c_f, t_f = 0.0, 0.0  # the decline's low-passed cross-track estimate, its time
     dock = dock_position(s.station)
     t, tau_last = 0.0, (0.0, 0.0, 0.0)
     nz0 = noise_sample(table, 0.0, rate)
@@ -303,7 +311,8 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
     while True:
         nz = noise_sample(table, t, rate)
         if est:  # decline / resume on step bounds (core.current)
-            stage, left, hold = decline_check(X, t, stage, left, hold, nz, s, v_lim)
+            c_f, t_f = decline_filtered(c_f, X[CUR + 2], t - t_f, s.estimator), t
+            stage, left, hold = decline_check(X, t, stage, left, hold, nz, s, v_lim, c_f)
             if stage == DECLINED:
                 if math.isnan(t_decl):
                     t_decl = t

@@ -171,7 +171,7 @@ class Estimator:
     enabled: bool = param(False, '', 'estimate the current and counteract it')
     velocity_gain: float = positive(1.0, '1/s', 'observer gain on the over-ground velocity '
                                     'error', hi=100.0)
-    current_gain: float = positive(0.5, '1/s', 'adaptation gain of the current estimate',
+    current_gain: float = positive(1.5, '1/s', 'adaptation gain of the current estimate',
                                    hi=100.0)
     decline: bool = param(True, '', 'decline when the cross-track current exceeds the '
                           'sway authority')
@@ -186,6 +186,16 @@ class Estimator:
                                 hi=1000.0)
     filter_velocity: bool = param(True, '', "laws use the estimator's over-ground velocity "
                                   '(model-based, filtered) instead of the raw DVL')
+    decline_filter: float = nonneg(15.0, 's', 'time constant of the low-pass of the '
+                                   'cross-track estimate the decline decides on (0 = as '
+                                   'estimated)', hi=3600.0)
+    guard_lateral: float = nonneg(0.15, 'm', 'stage 2: |l_y| from which the crossing guard '
+                                  'holds l_xd off the baseline (ours)', hi=100.0)
+    guard_band: float = positive(0.15, 'm', 'stage 2: |l_y| band over which the guard rises '
+                                 'to guard_standoff', hi=100.0)
+    guard_standoff: float = nonneg(0.0, 'm', 'stage 2: the guard holds l_xd this far off '
+                                   'the baseline beyond the band (0 = off; '
+                                   'config/currents.yaml: 1)', hi=100.0)
 
 
 @dataclass(frozen=True)

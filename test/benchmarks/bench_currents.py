@@ -21,12 +21,16 @@ CPU time (this process, all threads) next to wall time, and the load average. Th
 import argparse
 import math
 import os
+from pathlib import Path
+import sys
 import time
 
-from auv_docking.config import load_scenario
-from auv_docking.core import current as cur
-from auv_docking.core.campaign import in_process, run_campaign, summarize
-from auv_docking.tools.envelope import cells, parse_speeds, run_envelope
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # this tree, not the venv's copy
+
+from auv_docking.config import load_scenario  # noqa: E402
+from auv_docking.core import current as cur  # noqa: E402
+from auv_docking.core.campaign import in_process, run_campaign, summarize  # noqa: E402
+from auv_docking.tools.envelope import cells, parse_speeds, run_envelope  # noqa: E402
 
 RING = (60.0, 150.0)
 FULL = 35200  # runs of the envelope
@@ -136,7 +140,8 @@ def campaigns(a, s):
         one(s.with_values({'current.speed': 0.1, 'current.rotation_rate': 6.0}),
             a.tide_runs, 'rotating tide 0.1 m/s, 6 deg/min', 0.99)
     if a.realistic_runs:
-        r_s = load_scenario('realistic.yaml', ['estimator.enabled=true'])
+        r_s = load_scenario('realistic.yaml', ['estimator.enabled=true',  # + currents.yaml's
+                                               'estimator.guard_standoff=1.0'])  # guard
         tot = ok = xr = 0
         with Clock() as c:
             for k in range(16):
