@@ -67,7 +67,7 @@
       strength_period: 1800.0  # [s]
     sim:
       dt: 0.01          # [s]
-      t_max: 600.0      # [s]
+      t_max: 900.0      # [s] the issue: 600 s "or longer if declining needs it" (docs/currents.md)
       control_rate_hz: 100.0  # [Hz] the nodes' control rate (and the offline ZOH's)
       continuous: true  # offline: the law at every RK4 stage, as in the paper
     approach:           # docking from anywhere (ours), docs/anywhere.md

@@ -158,8 +158,10 @@ def test_bad_estimator_parameters(bad):
 
 @pytest.mark.parametrize('over', [('current.speed=0.15', 'current.direction_deg=20'),
                                   ('current.speed=0.3',),
-                                  ('current.speed=0.1', 'current.rotation_rate=30')],
-                         ids=['docks', 'declines', 'turning'])
+                                  ('current.speed=0.1', 'current.rotation_rate=30'),
+                                  ('current.speed=0.17', 'estimator.guard_standoff=1.0',
+                                   'estimator.guard_lateral=0', 'estimator.guard_band=0.005')],
+                         ids=['docks', 'declines', 'turning', 'guarded'])
 def test_batch_kernel_matches_simulate(over):
     """
     The numba kernel runs the estimator, the laws and the decline as simulate() does.
@@ -167,7 +169,9 @@ def test_batch_kernel_matches_simulate(over):
     Both are core.loop.run (continuous mode), compiled or not: the same stage, the same
     events, the same final state to 1e-9 (compiled libm calls differ in the last bit).
     Broken on purpose once: loop.run not writing t_decline/min_range_declined (the
-    declining case failed).
+    declining case failed). 'guarded': 82 % of the limit with the crossing guard from
+    |l_y| = 0 to 5 mm, so that it acts (the logged l_xd above the profile's near the end;
+    broken once: guard_reference not called in the loop, gap.max() was 0).
     """
     from auv_docking.core.batch import simulate_batch
     s = load_scenario('anywhere.yaml', ('estimator.enabled=true', 'sim.t_max=400') + over)
@@ -178,6 +182,14 @@ def test_batch_kernel_matches_simulate(over):
     assert b['stage'][0] == STAGE_CODE[r.final_stage]
     assert np.allclose(b['final'][0], r.log[-1, 1:7], rtol=0, atol=1e-9)
     assert b['t_end'][0] == pytest.approx(r.log[-1, 0], abs=1e-9)
+    if 'estimator.guard_standoff=1.0' in over:  # the guard acted: l_xd above the profile
+        from auv_docking.core.stage2 import profile_at, profile_duration
+        st2 = r.col('stage') == STAGE_CODE[Stage.STAGE2]
+        t, l_xd = r.col('t')[st2], r.col('l_xd')[st2]
+        l0 = l_xd[0]  # the guard holds off only within guard_standoff of the baseline
+        T = profile_duration(l0, s.stage2)
+        gap = l_xd - np.array([profile_at(l0, r.t_switch, T, tk)[0] for tk in t])
+        assert gap.min() > -1e-12 and gap.max() > 0.05
     if r.docked:
         assert b['t_dock'][0] == pytest.approx(r.t_dock, abs=1e-9)
         assert math.isnan(b['t_decline'][0])
@@ -200,3 +212,35 @@ def test_paper_results_bit_for_bit():
         r = simulate(s)
         assert (r.t_switch, r.t_dock) == (t_sw, t_dk)
         assert np.all(np.isnan(r.col('current_x')))
+
+
+def test_crossing_guard_wired_in_loop_and_controller():
+    """
+    Both stage-2 laws with the current (core.loop and the onboard controller) use the guard.
+
+    The vehicle 0.5 m aside, 0.4 m ahead of the baseline, the profile over (l_xd = 0),
+    guard_standoff 1 m: the continuous loop's law logs l_xd = 1 m and its z6x and the
+    controller's are l_x - 1 m; with the guard off both are l_x. Broken on purpose once:
+    loop._law_current without guard_reference (its l_xd was 0).
+    """
+    from auv_docking.core import loop
+    from auv_docking.core.stage2 import distances, Profile
+    from auv_docking.core.usbl import Measurement, transponders_body
+    for standoff, want in ((1.0, 1.0), (0.0, 0.0)):
+        s = load_scenario('anywhere.yaml', CONTINUOUS + (
+            f'estimator.guard_standoff={standoff}',))
+        x = (0.5, 0.4, math.radians(-90.0), 0.0, 0.0, 0.0)
+        t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
+        l_x = distances(t_l, t_r)[0]
+        m = Measurement(t_l, t_r, 0.0, 0.0, 0.0)
+        X = loop.initial_state(x, s, None)
+        p = (STAGE_CODE[Stage.STAGE2], 0.0, (20.0, 0.0, 100.0), None, (0.0, 0.0))
+        _, z = loop._law_current(X, 200.0, p, m, s, [0.0] * loop.NX)
+        assert z[11] == pytest.approx(want, abs=1e-12)
+        assert z[5] == pytest.approx(l_x - want, abs=1e-12)
+        cs = controller.initial_state(s, started=True)
+        cs = controller.estimate_current(cs, m, 200.0, s)
+        from dataclasses import replace
+        cs = replace(cs, profile=Profile(20.0, 0.0, 100.0))
+        _, terms = controller.law_current(Stage.STAGE2, m, 200.0, cs, s)
+        assert terms.z6[0] == pytest.approx(l_x - want, abs=1e-12)
