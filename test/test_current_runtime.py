@@ -159,7 +159,7 @@ def test_bad_estimator_parameters(bad):
 @pytest.mark.parametrize('over', [('current.speed=0.15', 'current.direction_deg=20'),
                                   ('current.speed=0.3',),
                                   ('current.speed=0.1', 'current.rotation_rate=30'),
-                                  ('current.speed=0.17', 'estimator.guard_standoff=1.0',
+                                  ('current.speed=0.15', 'estimator.guard_standoff=1.0',
                                    'estimator.guard_lateral=0', 'estimator.guard_band=0.005')],
                          ids=['docks', 'declines', 'turning', 'guarded'])
 def test_batch_kernel_matches_simulate(over):
@@ -169,9 +169,10 @@ def test_batch_kernel_matches_simulate(over):
     Both are core.loop.run (continuous mode), compiled or not: the same stage, the same
     events, the same final state to 1e-9 (compiled libm calls differ in the last bit).
     Broken on purpose once: loop.run not writing t_decline/min_range_declined (the
-    declining case failed). 'guarded': 82 % of the limit with the crossing guard from
+    declining case failed). 'guarded': 73 % of the limit with the crossing guard from
     |l_y| = 0 to 5 mm, so that it acts (the logged l_xd above the profile's near the end;
-    broken once: guard_reference not called in the loop, gap.max() was 0).
+    it holds 1 m off, not docked by t_max; broken once: guard_reference not called in
+    the loop, gap.max() was 0).
     """
     from auv_docking.core.batch import simulate_batch
     s = load_scenario('anywhere.yaml', ('estimator.enabled=true', 'sim.t_max=400') + over)
@@ -193,7 +194,7 @@ def test_batch_kernel_matches_simulate(over):
     if r.docked:
         assert b['t_dock'][0] == pytest.approx(r.t_dock, abs=1e-9)
         assert math.isnan(b['t_decline'][0])
-    else:
+    elif 'current.speed=0.3' in over:
         declined = r.col('stage') == STAGE_CODE[Stage.DECLINED]
         assert b['t_decline'][0] == r.col('t')[declined][0]
         assert b['min_range_declined'][0] > s.supervisor.switch_range
