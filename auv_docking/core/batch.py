@@ -89,7 +89,9 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     threads = max(1, min(workers, n))
 
     def work(sl):
-        run_batch(x0s[sl], tables[sl], st, rec_every, traj[sl], events[sl], final[sl])
+        ws, no_log = np.zeros((loop.WS, loop.state_size(s))), np.empty((0, len(loop.COLS)))
+        run_batch(x0s[sl], tables[sl], st, rec_every, traj[sl], events[sl], final[sl], ws,
+                  no_log)
     if threads == 1:
         work(slice(0, n))
     else:  # one run at a time to whichever thread is free: long and short runs balance
@@ -122,20 +124,22 @@ def kernel_scenario(s):
 # scope does not list; a pedantic check of names only (the runs are bit-identical).
 warnings.filterwarnings('ignore', r"variable 'deriv_\S+' is not in scope",
                         NumbaIRAssumptionWarning)
-run_one = njit(cache=True, error_model='numpy')(loop.run)
+run_one = njit(cache=True, error_model='numpy', _nrt=False)(loop.run)
 _current_at = njit(cache=True, error_model='numpy')(current_at)
 
 
-@njit(cache=True, nogil=True, error_model='numpy')
-def run_batch(x0s, tables, s, rec_every, traj, events, final):
+@njit(cache=True, nogil=True, error_model='numpy', _nrt=False)
+def run_batch(x0s, tables, s, rec_every, traj, events, final, ws, no_log):
     """
     Simulate runs i = 0..N-1 from x0s[i] with noise tables[i] (core.loop.run, no log).
 
+    ws: loop.workspace's vectors as an array, no_log: a log of no rows. Compiled without
+    numba's reference counting (_nrt=False: nothing is allocated; the arrays are the
+    caller's): each use of an array updated its count atomically, ~30 % of the CPU.
     Releases the GIL, so threads can run disjoint slices of the arrays in parallel.
     """
-    no_log = np.empty((0, len(loop.COLS)))
     for i in range(x0s.shape[0]):
-        run_one(x0s[i], tables[i], s, rec_every, traj[i], events[i], final[i], no_log)
+        run_one(x0s[i], tables[i], s, rec_every, traj[i], events[i], final[i], no_log, ws)
 
 
 numba_config.CACHE_DIR = _USER_CACHE_DIR  # the folder is bound when a kernel is defined

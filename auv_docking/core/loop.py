@@ -43,10 +43,11 @@ from .stage1 import alpha_1, stage1_law
 from .stage2 import distances, profile_at, profile_duration, stage2_law
 from .supervisor import crosses, DECLINED, DOCKED, FAULT, HOMING, homing_step, STAGE1, \
     STAGE2, switch, threshold
-from .usbl import baseline, dock_position, measure, noise_row, noise_sample, range_to_dock
+from .usbl import baseline, dock_position, measure, noise_sample, range_to_dock
 from .vehicle import dynamics, rk4
 
 PLANT, PSI_V, PSI_W, FILTER, L_X_BAR, L_Y_BAR, OBS, CUR, NX = 0, 6, 10, 12, 15, 16, 17, 20, 24
+WS = 12  # run's work vectors: X(0), RK4's 4, k1 x 2, X x 2, locate's 2, X after an event
 EVENT_TOL = 1e-5  # [s] event location tolerance
 NAN = math.nan
 
@@ -202,21 +203,25 @@ specialise(law, _law_current, _law, 'estimator')
 
 
 @jitable
-def locate(X, t: float, h: float, p, s, k1, thr: float, w):
-    """Return (h*, X(t + h*)) where the range crosses thr [m] inside the step of h [s]."""
+def locate(X, t: float, h: float, p, s, k1, thr: float, w, xs):
+    """
+    Return (h*, X(t + h*)) where the range crosses thr [m] inside the step of h [s].
+
+    xs: two work vectors for the bracket's states; X(t + h*) is one of them.
+    """
     a, fa = 0.0, range_of(X, sense(X, s, p[3], t)[0], s) - thr
-    b = h
-    Xb = rk4(deriv, X, t, b, p, s, k1, w, buffer(len(X)))
+    b, ib = h, 0
+    Xb = rk4(deriv, X, t, b, p, s, k1, w, xs[ib])
     fb = range_of(Xb, sense(Xb, s, p[3], t + b)[0], s) - thr
     for _ in range(60):
         c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         c = min(max(c, a + 1e-3 * (b - a)), b - 1e-3 * (b - a))
-        Xc = rk4(deriv, X, t, c, p, s, k1, w, buffer(len(X)))
+        Xc = rk4(deriv, X, t, c, p, s, k1, w, xs[1 - ib])
         fc = range_of(Xc, sense(Xc, s, p[3], t + c)[0], s) - thr
         if fc > 0.0:
             a, fa = c, fc
         else:
-            b, fb, Xb = c, fc, Xc
+            b, fb, Xb, ib = c, fc, Xc, 1 - ib
         if b - a < EVENT_TOL:
             break
     return b, Xb
@@ -247,10 +252,16 @@ def state_size(s) -> int:
     return NX if is_enabled(s.estimator) else CUR
 
 
+def workspace(s):
+    """Return run's WS work vectors of state_size(s) numbers (Python lists; see batch)."""
+    return [buffer(state_size(s)) for _ in range(WS)]
+
+
 @jitable
-def initial_state(x0, s, nz):
-    """Return X at t = 0 from plant state x0 (estimates offset as in Section 4)."""
-    X = buffer(state_size(s))
+def initial_state(x0, s, nz, X):
+    """Write X at t = 0 from plant state x0 into X (estimates offset as in Section 4)."""
+    for i in range(len(X)):
+        X[i] = 0.0
     for i in range(6):
         X[i] = x0[i]
     k_psi = 1.0 + s.stage2.psi_offset  # stage2.initial_estimates
@@ -282,16 +293,18 @@ def decline_check(X, t: float, stage: int, left: int, hold, nz, s, v_lim: float,
 
 
 @jitable
-def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
+def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     """
     Simulate one run from plant state x0 (6) with noise table `table` (usbl.noise_table).
 
     Writes traj[j] = (x, y) every rec_every steps, events (supervisor.EVENTS: NaN where
     an event did not happen), final = plant state at the end, and, when log has rows,
-    one row per step (COLS); returns the number of steps logged.
+    one row per step (COLS); returns the number of steps logged. ws: WS work vectors of
+    state_size(s) numbers (`workspace`): the run allocates nothing, so the kernel is
+    compiled without reference counting (core.batch).
     """
     rate, dt, t_max = s.noise.rate_hz, s.sim.dt, s.sim.t_max
-    X = initial_state(x0, s, noise_row(table, 0.0, rate))
+    X = initial_state(x0, s, noise_sample(table, 0.0, rate), ws[0])
     stage = HOMING if is_choice(s.approach.mode, 'anywhere') else STAGE1
     side, prof = 0.0, (0.0, 0.0, 1.0)
     t_hand, t_switch, t_dock = NAN, NAN, NAN
@@ -305,8 +318,8 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
     p_last = (X[0], X[1])
     crossings, k, j = 0, 0, 0
     n = len(X)
-    work = (buffer(n), buffer(n), buffer(n), buffer(n))
-    kbuf, xbuf, nb = (buffer(n), buffer(n)), (buffer(n), buffer(n)), 0  # alternating
+    work = (ws[1], ws[2], ws[3], ws[4])
+    kbuf, xbuf, nb = (ws[5], ws[6]), (ws[7], ws[8]), 0  # alternating
     k1p = kbuf[1]
     while True:
         nz = noise_sample(table, t, rate)
@@ -332,7 +345,10 @@ def run(x0, table, s, rec_every: int, traj, events, final, log) -> int:
         rng = range_of(X, m, s)
         thr = threshold(stage, s.supervisor)
         if have_prev and rng <= thr and (stage == STAGE1 or stage == STAGE2):
-            h_e, X = locate(Xp, tp, hp, pp, s, k1p, thr, work)
+            h_e, X_e = locate(Xp, tp, hp, pp, s, k1p, thr, work, (ws[9], ws[10]))
+            X = ws[11]  # not one of locate's: the next event's Xp may be this X
+            for i in range(n):
+                X[i] = X_e[i]
             t = tp + h_e
             m_e = sense(X, s, pp[3], t)[0]
             stage = switch(stage, thr, s.supervisor)

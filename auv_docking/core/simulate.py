@@ -115,7 +115,8 @@ def _run_continuous(s: Scenario):
     table = noise_table(s.noise, s.sim.t_max)
     log = _new_log(int(math.ceil(s.sim.t_max / s.sim.dt)) + 4)
     events = np.full(len(EVENTS), NAN)
-    k = loop.run(_initial_x(s), table, s, 1, np.empty((0, 2)), events, np.empty(6), log)
+    k = loop.run(_initial_x(s), table, s, 1, np.empty((0, 2)), events, np.empty(6), log,
+                 loop.workspace(s))
     return log[:k], events
 
 

@@ -102,10 +102,15 @@ def noise_table(noise: Noise, t_max: float) -> np.ndarray:
 
 
 @jitable(inline='always')
+def noise_index(table: np.ndarray, t: float, rate_hz: float) -> int:
+    """Return the row of the noise sample held at time t [s] (zero-order hold at rate_hz)."""
+    return min(int(t * rate_hz + 1e-9), table.shape[0] - 1)
+
+
+@jitable(inline='always')
 def noise_row(table: np.ndarray, t: float, rate_hz: float):
     """Return the noise sample held at time t [s] (zero-order hold at rate_hz)."""
-    k = min(int(t * rate_hz + 1e-9), table.shape[0] - 1)
-    return table[k]
+    return table[noise_index(table, t, rate_hz)]
 
 
 @jitable(inline='always')
@@ -116,8 +121,9 @@ def noise_sample(table: np.ndarray, t: float, rate_hz: float):
     Compiled, a tuple of floats is not an array view, whose reference count the kernel
     would update at every use (core.loop).
     """
-    r = noise_row(table, t, rate_hz)
-    return (r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7])
+    k = noise_index(table, t, rate_hz)
+    return (table[k, 0], table[k, 1], table[k, 2], table[k, 3], table[k, 4], table[k, 5],
+            table[k, 6], table[k, 7])
 
 
 @jitable
