@@ -234,7 +234,7 @@ def test_crossing_guard_wired_in_loop_and_controller():
         t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
         l_x = distances(t_l, t_r)[0]
         m = Measurement(t_l, t_r, 0.0, 0.0, 0.0)
-        X = loop.initial_state(x, s, None)
+        X = loop.initial_state(x, s, None, loop.workspace(s)[0])
         p = (STAGE_CODE[Stage.STAGE2], 0.0, (20.0, 0.0, 100.0), None, (0.0, 0.0))
         _, z = loop._law_current(X, 200.0, p, m, s, [0.0] * loop.NX)
         assert z[11] == pytest.approx(want, abs=1e-12)
