@@ -9,11 +9,15 @@ once: the node not publishing docking/current fails the topic check.
 
 from auv_docking.bags.reader import read_topics
 from auv_docking.config import load_scenario
+from auv_docking.core.current import current_at
 from auv_docking.core.simulate import simulate
+from auv_docking.core.vehicle import rk4_plant
 from auv_docking.harness import run_scenario
+from auv_docking.nodes.plant_simulator import PlantSimulator
 import numpy as np
 import pytest
-from ros_util import next_domain_id
+from rclpy.parameter import Parameter
+from ros_util import next_domain_id, ros_graph
 
 pytestmark = pytest.mark.ros
 
@@ -37,3 +41,28 @@ def test_cross_current_docks_through_the_nodes_like_offline(tmp_path):
     err = data['docking/errors'].messages[-1]
     names = list(err.name)
     assert err.position[names.index('current_x')] == pytest.approx(last.x, abs=1e-3)
+
+
+@pytest.mark.parametrize('current', [{'current.speed': 0.15, 'current.direction_deg': 30.0},
+                                     {'current.x': 0.1, 'current.rotation_rate': 12.0},
+                                     {'current.speed': 0.2, 'current.strength_amplitude': 0.5}])
+def test_plant_period_is_the_substeps_with_the_current_at_each(current):
+    """
+    Check the plant's period: RK4 substeps with current_at at each, to the bit.
+
+    A steady current is read once (hoisted), a turning or tidal one at every substep.
+    Broken on purpose once: the current always hoisted failed the turning and tidal cases.
+    """
+    with ros_graph(next_domain_id()) as (ctx, add):
+        plant = add(PlantSimulator(context=ctx, parameter_overrides=[
+            Parameter('lockstep', value=True), Parameter('sim.dt', value=0.002)]
+            + [Parameter(k, value=v) for k, v in current.items()]))
+        s = plant.scenario
+        plant.k, plant.tau = 700, (120.0, -30.0, 8.0)  # at t = 7 s
+        x = plant.x
+        h = plant.period_ns * 1e-9 / plant.n_sub
+        assert plant.n_sub > 1
+        for i in range(plant.n_sub):
+            x = rk4_plant(x, plant.tau, h, s, current_at(s.current, 7.0 + i * h))
+        plant.advance()
+        assert plant.x == x and plant.k == 701

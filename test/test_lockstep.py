@@ -172,3 +172,20 @@ def test_realistic_usbl_every_step_once_in_order(seed):
     listed fix came in.
     """
     assert run_lockstep(random.Random(seed), 200) == [k * T1 for k in range(1, 201)]
+
+
+def test_horizon_is_the_step_being_computed():
+    """
+    Check horizon_ns: the step after the last one run, or the pending marker's if later.
+
+    (The controller's stamp-ahead limit in lockstep.) Broken on purpose once: min for max
+    failed the pending-marker case.
+    """
+    gate = Lockstep()
+    assert gate.horizon_ns(T1) == T1 - 1  # nothing run yet: the step after 'step -1'
+    feed(gate, ('twist', T1))
+    for side in ('left', 'right'):
+        feed(gate, (side, T1))
+    assert gate.step_ns() == T1 and gate.horizon_ns(T1) == T2
+    gate.on_ready(T3, 'left=30000000')  # a later step's marker, its inputs not in
+    assert gate.pending_ns == T3 and gate.horizon_ns(T1) == T3

@@ -1,17 +1,23 @@
 """docking/markers: the scene for RViz/Foxglove, its feed off the control step, in the bags."""
 
 import math
+import random
 
 from auv_docking.bags.reader import read_topics
 from auv_docking.config import load_scenario
+from auv_docking.core import scene
 from auv_docking.core.params import Scenario
 from auv_docking.core.usbl import Measurement, transponders_body
 from auv_docking.harness import run_scenario
 from auv_docking.nodes.docking_controller import DockingController
 from auv_docking.ros import qos
-from auv_docking.ros.markers import CIRCLE, MarkerFeed, PATH, TRAIL, TRANSPONDERS, VEHICLE
+from auv_docking.ros.markers import (CIRCLE, FixedCdr, MarkerFeed, PATH, scene_cdr,
+                                     scene_markers, static_specs, TRAIL, TRANSPONDERS,
+                                     VEHICLE)
+from geometry_msgs.msg import Point
 import pytest
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
 from ros_util import collector, next_domain_id, ros_graph, wait_until
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -22,8 +28,8 @@ class _Pub:
     def __init__(self):
         self.sent = []
 
-    def publish(self, msg):
-        self.sent.append(msg)
+    def publish(self, raw):  # the feed publishes CDR bytes: decoded as a subscriber would
+        self.sent.append(deserialize_message(raw, MarkerArray))
 
 
 def _measure(s, x, y, psi):
@@ -64,6 +70,51 @@ def test_feed_publishes_at_its_rate_with_trail_and_vehicle():
     k = round((pub.sent[-1].markers[TRAIL].header.stamp.sec * 1e9
                + pub.sent[-1].markers[TRAIL].header.stamp.nanosec) / period)
     assert (v.pose.position.x, v.pose.position.y, psi) == pytest.approx(poses[k], abs=1e-9)
+
+
+def test_scene_bytes_are_the_scene_message():
+    """
+    Check scene_cdr's bytes decode to scene_markers' array (through rclpy's own CDR).
+
+    Trails of 0, 1, 7 and 2000 points, with and without the vehicle, three frames. Broken on
+    purpose once each: the empty texture_resource written as length 0 (rclpy's CDR writes
+    length 1 and the NUL) and the arrow's scale (0.8, 0.8, 0.8) for (4.0, 0.8, 0.8) each
+    failed it.
+    """
+    s = Scenario()
+    specs = static_specs(s.station, s.supervisor.switch_range)
+    rng = random.Random(3)
+    fixed = {f: FixedCdr(specs, f) for f in ('station', 'dock', 'x')}
+    for n, pose, frame in [(0, None, 'station'), (1, (1.0, 2.0, 0.3), 'station'),
+                           (7, (-5.0, 30.0, -2.9), 'dock'), (2000, (3.0, -4.0, math.pi), 'x')]:
+        xy = [(rng.uniform(-100, 100), rng.uniform(-100, 100)) for _ in range(n)]
+        t_ns = rng.randrange(10 ** 13)
+        msg = scene_markers(s.station, s.supervisor.switch_range,
+                            [Point(x=x, y=y, z=0.0) for x, y in xy], pose, frame, t_ns)
+        raw = scene_cdr(fixed[frame], [v for x, y in xy for v in (x, y, 0.0)], pose, t_ns)
+        ref = serialize_message(msg)  # (its padding bytes are not initialised: not compared)
+        assert len(raw) == len(ref)
+        assert deserialize_message(raw, MarkerArray) == deserialize_message(ref, MarkerArray)
+        again = scene_cdr(fixed[frame], [], None, 7)  # the fixed part restamped, not grown
+        assert deserialize_message(again, MarkerArray) == deserialize_message(
+            serialize_message(scene_markers(s.station, s.supervisor.switch_range, [], None,
+                                            frame, 7)), MarkerArray)
+
+
+def test_pose_of_pair_is_pose_from_fixes_bit_for_bit():
+    """
+    Check scene.pose_of_pair (the feed's scalar pose) equals pose_from_fixes to the bit.
+
+    Broken on purpose once: with math.atan2/cos/sin instead of numpy's, about 7 % of random
+    poses differed in the last bit.
+    """
+    s = Scenario()
+    rng = random.Random(5)
+    for _ in range(2000):
+        x, y, psi = rng.uniform(-300, 300), rng.uniform(-300, 300), rng.uniform(-4, 4)
+        t_l, t_r = transponders_body((x, y), psi, s.station)
+        want = tuple(float(v) for v in scene.pose_from_fixes(t_l, t_r, s.station))
+        assert scene.pose_of_pair(t_l, t_r, s.station) == want
 
 
 def test_controller_latches_the_scene_for_a_late_viewer(tmp_path):

@@ -57,6 +57,25 @@ def pose_from_fixes(t_l, t_r, station):
     return x, y, psi
 
 
+def pose_of_pair(t_l, t_r, station) -> tuple:
+    """
+    Return pose_from_fixes of one fix pair as floats (x [m], y [m], psi [rad]), math only.
+
+    The same formula on scalars, bit for bit: numpy's per-call cost on 2-vectors was most
+    of the marker feed's trail sampling (ros/markers, 4 times per second of stamps). The
+    trigonometry stays numpy's (math.cos and numpy's differ in the last bit at times).
+    """
+    (lx, ly), (rx, ry) = station.t_l, station.t_r
+    bx, by = float(t_l[0]) - float(t_r[0]), float(t_l[1]) - float(t_r[1])
+    wx, wy = float(lx) - float(rx), float(ly) - float(ry)
+    psi = float(np.arctan2(bx * wy - by * wx, bx * wx + by * wy))
+    mx = 0.5 * (float(t_l[0]) + float(t_r[0]))
+    my = 0.5 * (float(t_l[1]) + float(t_r[1]))
+    c, s = float(np.cos(psi)), float(np.sin(psi))
+    return (0.5 * (float(lx) + float(rx)) - (c * mx - s * my),
+            0.5 * (float(ly) + float(ry)) - (s * mx + c * my), psi)
+
+
 def arrow_points(x, y, n: int = 12):
     """Return indices of n points spread evenly by arc length along the path (x, y)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)

@@ -21,6 +21,7 @@ from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped, Wrench
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
+from rclpy.publisher import Publisher
 from visualization_msgs.msg import MarkerArray
 
 from .options import CONTROLLER_READS, ControllerOptions
@@ -44,6 +45,10 @@ ERROR_NAMES = ['stage', 'range', 'l_x', 'l_y', 'alpha_1', 'z1', 'z2', 'z3x', 'z3
                'tau_w_cmd', 'psi_hat_Du', 'psi_hat_Duu', 'psi_hat_Dv', 'psi_hat_Dvv',
                'psi_hat_Dw', 'psi_hat_Dww', 'current_x', 'current_y']
 CURRENT_FRAME = 'station'  # docking/current: see the module docstring
+# A lockstep step publishes through the plain publish of its lifecycle publishers: control()
+# runs only while active, when they are enabled (ros/managed: enabled before `active` is
+# set, disabled after it is cleared), and rclpy's enabled check costs two Python calls.
+_publish = Publisher.publish
 
 
 def error_values(cs, out, t: float, m: Measurement) -> list:
@@ -89,6 +94,8 @@ class DockingController(ManagedNode):
                                                         reads=CONTROLLER_READS)
         s, o, own = self.scenario, self.opts, self.own
         self.period = 1.0 / s.sim.control_rate_hz  # [s]
+        self.period_ns = int(round(self.period * 1e9))
+        self.estimating = s.estimator.enabled  # docking/current published
         self.frame = s.safety.frame_id  # of the inputs taken and the commands sent
         self.rt = ControllerRuntime(s)
         self.gate = Lockstep() if o.lockstep else None  # when a lockstep step runs
@@ -219,9 +226,7 @@ class DockingController(ManagedNode):
             h = self.get_clock().handle
             with h:
                 return h.get_now().nanoseconds * 1e-9
-        nxt = self.gate.step_ns() + int(round(self.period * 1e9))
-        pending = self.gate.pending_ns
-        return max(nxt, pending if pending is not None else -1) * 1e-9
+        return self.gate.horizon_ns(self.period_ns) * 1e-9
 
     def run(self, due):
         """Lockstep: run the step the gate found due (a stamp [ns]); resend on RESEND."""
@@ -259,17 +264,18 @@ class DockingController(ManagedNode):
         if self.gate:
             self.gate.ran(t_ns)
         self.last_cmd = convert.wrench_cdr(res.tau, t_ns, self.frame)
-        self.cmd_pub.publish(self.last_cmd)
+        _publish(self.cmd_pub, self.last_cmd)  # (active: see _publish)
         if res.out is not None:
-            self.err_pub.publish(self.err_cdr.pack(
+            _publish(self.err_pub, self.err_cdr.pack(
                 t_ns, error_values(self.cs, res.out, t, res.measurement)))
-            if self.scenario.estimator.enabled:
-                self.current_pub.publish(convert.vector3_cdr(current_estimate(self.cs), t_ns,
-                                                             CURRENT_FRAME))
+            if self.estimating:
+                _publish(self.current_pub, convert.vector3_cdr(current_estimate(self.cs),
+                                                               t_ns, CURRENT_FRAME))
         if (self.rt.stage, res.faults) != self.published:
             self.publish_state()
-        if self.markers is not None:
-            self.markers.on_step(t_ns, res.measurement)
+        mk = self.markers
+        if mk is not None and t_ns >= mk.next_trail_ns:  # its own first test, without a call
+            mk.on_step(t_ns, res.measurement)
 
     def publish_state(self):
         """Publish docking/state (latched): the stage, or 'fault' with the latched stage."""

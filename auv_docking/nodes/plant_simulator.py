@@ -45,6 +45,9 @@ class PlantSimulator(Node):
         self.k = 0
         self.tau = (0.0, 0.0, 0.0)
         self.noise = noise_table(s.noise, s.sim.t_max)
+        c = s.current  # a steady current (no rotation, no tide) is current_at's for any t
+        self.steady_current = (current_at(c, 0.0) if c.rotation_rate == 0.0
+                               and c.strength_amplitude == 0.0 else None)
         self.running = False
         self.finished = False
         self.waiting_cmd = False
@@ -140,8 +143,13 @@ class PlantSimulator(Node):
         h = self.period_ns * 1e-9 / self.n_sub
         t = self.t_ns * 1e-9
         x = self.x
-        for i in range(self.n_sub):  # the current held over each substep (core.simulate)
-            x = rk4_plant(x, self.tau, h, s, current_at(s.current, t + i * h))
+        cur = self.steady_current
+        if cur is not None:  # (hoisted: the same floats as current_at at each substep)
+            for _ in range(self.n_sub):
+                x = rk4_plant(x, self.tau, h, s, cur)
+        else:
+            for i in range(self.n_sub):  # the current held over each substep (core.simulate)
+                x = rk4_plant(x, self.tau, h, s, current_at(s.current, t + i * h))
         self.x = x
         self.k += 1
 

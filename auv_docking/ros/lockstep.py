@@ -84,6 +84,15 @@ class Lockstep:
         """Record that the step at t_ns ran."""
         self.last_ns = t_ns
 
+    def horizon_ns(self, period_ns: int) -> int:
+        """
+        Return the stamp [ns] of the step being computed: the pending marker's, else the one
+        after the last step run (period_ns on); input stamps may not run ahead of it.
+        """
+        nxt = (-1 if self.last_ns is None else self.last_ns) + period_ns
+        pending = self.pending_ns
+        return nxt if pending is None or pending < nxt else pending
+
     def step_ns(self) -> int:
         """Return the stamp [ns] of the last step run (-1 before the first)."""
         return -1 if self.last_ns is None else self.last_ns

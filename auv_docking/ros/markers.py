@@ -15,21 +15,28 @@ from the fixes (core.scene.pose_from_fixes), so no TF is used. Namespace 'dockin
 | 4 | ARROW (blue) | the vehicle now: position and heading (body x) |
 
 MarkerFeed keeps this out of the control step: per step it compares one stamp, takes a
-trail point 4 times per marker period and publishes once per period of the control
-stamps (markers_rate_hz), latched (transient local), so a late viewer sees the scene;
-the three fixed markers are built once.
+trail point 4 times per marker period (the pose from one fix pair in scalar math,
+core.scene.pose_of_pair) and publishes once per period of the control stamps
+(markers_rate_hz), latched (transient local), so a late viewer sees the scene. It
+publishes CDR bytes (scene_cdr, the array scene_markers builds, written with struct
+like ros/cdr's lockstep topics): rclpy's conversion of a MarkerArray with its up to
+2000 trail Points was most of the feed's cost in a lockstep run.
 """
+
+import struct
 
 from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from . import convert
+from . import cdr, convert
 from ..core import scene
 from ..core.geometry import quaternion_of_yaw
 
 NS = 'docking'
 TRANSPONDERS, PATH, CIRCLE, TRAIL, VEHICLE = range(5)
+TRAIL_RGBA = (0.1, 0.4, 0.9, 1.0)  # the trail and the vehicle arrow
+ARROW_SCALE = (4.0, 0.8, 0.8)  # [m] the arrow's length, width, height
 
 
 def _marker(mid: int, kind: int, frame: str, t_ns: int, rgba, width: float):
@@ -49,13 +56,24 @@ def _points(xy):
 
 def static_markers(station, switch_range: float, frame: str, t_ns: int = 0):
     """Return the markers that never change: transponders, docking path, switch circle."""
-    tp = _marker(TRANSPONDERS, Marker.SPHERE_LIST, frame, t_ns, (0.9, 0.1, 0.1, 1.0), 0.6)
-    tp.points = _points(scene.transponders(station))
-    path = _marker(PATH, Marker.LINE_STRIP, frame, t_ns, (0.1, 0.7, 0.2, 0.8), 0.15)
-    path.points = _points(scene.docking_path(station, 1.5 * switch_range))
-    circle = _marker(CIRCLE, Marker.LINE_STRIP, frame, t_ns, (0.5, 0.5, 0.5, 0.8), 0.1)
-    circle.points = _points(scene.switch_circle(station, switch_range))
-    return [tp, path, circle]
+    out = []
+    for mid, kind, rgba, width, xyz in static_specs(station, switch_range):
+        m = _marker(mid, kind, frame, t_ns, rgba, width)
+        m.points = [Point(x=xyz[k], y=xyz[k + 1], z=xyz[k + 2]) for k in range(0, len(xyz), 3)]
+        out.append(m)
+    return out
+
+
+def static_specs(station, switch_range: float):
+    """Return (id, type, rgba, width, points flat) of the fixed markers (static_markers)."""
+    def flat(xy):
+        return tuple(v for x, y in xy for v in (float(x), float(y), 0.0))
+    return [(TRANSPONDERS, Marker.SPHERE_LIST, (0.9, 0.1, 0.1, 1.0), 0.6,
+             flat(scene.transponders(station))),
+            (PATH, Marker.LINE_STRIP, (0.1, 0.7, 0.2, 0.8), 0.15,
+             flat(scene.docking_path(station, 1.5 * switch_range))),
+            (CIRCLE, Marker.LINE_STRIP, (0.5, 0.5, 0.5, 0.8), 0.1,
+             flat(scene.switch_circle(station, switch_range)))]
 
 
 def scene_markers(station, switch_range: float, trail_xy, pose, frame: str, t_ns: int,
@@ -71,17 +89,129 @@ def scene_markers(station, switch_range: float, trail_xy, pose, frame: str, t_ns
     stamp = convert.to_time(t_ns)
     for m in fixed:
         m.header.stamp = stamp
-    trail = _marker(TRAIL, Marker.LINE_STRIP, frame, t_ns, (0.1, 0.4, 0.9, 1.0), 0.2)
+    trail = _marker(TRAIL, Marker.LINE_STRIP, frame, t_ns, TRAIL_RGBA, 0.2)
     trail.points = trail_xy if isinstance(trail_xy, list) else _points(trail_xy)
     out.markers = [*fixed, trail]
     if pose is not None:
-        arrow = _marker(VEHICLE, Marker.ARROW, frame, t_ns, (0.1, 0.4, 0.9, 1.0), 1.0)
+        arrow = _marker(VEHICLE, Marker.ARROW, frame, t_ns, TRAIL_RGBA, 1.0)
         x, y, psi = pose
         arrow.pose.position.x, arrow.pose.position.y = float(x), float(y)
         arrow.pose.orientation.z, arrow.pose.orientation.w = quaternion_of_yaw(psi)
-        arrow.scale.x, arrow.scale.y, arrow.scale.z = 4.0, 0.8, 0.8  # [m] length, width
+        arrow.scale.x, arrow.scale.y, arrow.scale.z = ARROW_SCALE
         out.markers.append(arrow)
     return out
+
+
+class _Writer:
+    """CDR (XCDR1 little endian, ros/cdr) bytes written field by field."""
+
+    __slots__ = ('b',)
+
+    def __init__(self):
+        self.b = bytearray(cdr.ENCAPSULATION)
+
+    def align(self, n: int):
+        """Pad with zeros to a multiple of n bytes from the payload start."""
+        pad = (len(self.b) - 4) % n
+        if pad:
+            self.b += bytes(n - pad)
+
+    def put(self, st: struct.Struct, align: int, *values):
+        """Write values with st, aligned to align bytes from the payload start."""
+        self.align(align)
+        self.b += st.pack(*values)
+
+    def string(self, s: str):
+        """Write a string: uint32 length with its NUL, UTF-8, NUL."""
+        e = cdr._encode(s)
+        self.put(_U32, 4, len(e))
+        self.b += e
+
+    def points(self, xyz):
+        """Write a geometry_msgs/Point[] from its values flat (x0, y0, z0, x1, ...)."""
+        n = len(xyz)
+        self.put(_U32, 4, n // 3)
+        if n:
+            self.put(struct.Struct(f'<{n}d'), 8, *xyz)
+
+
+_U32, _I3, _STAMP = struct.Struct('<I'), struct.Struct('<3i'), struct.Struct('<iI')
+_POSE, _D3, _F4 = struct.Struct('<7d'), struct.Struct('<3d'), struct.Struct('<4f')
+_BOOL = struct.Struct('<?')
+
+
+def _put_marker(w: _Writer, mid: int, kind: int, frame: str, stamp, rgba, scale, pose,
+                xyz=()):
+    """
+    Write one Marker as _marker builds it: ns 'docking', action ADD, pose and scale.
+
+    stamp (sec, nanosec), pose (x, y, z, qx, qy, qz, qw), xyz the points flat
+    (x0, y0, z0, x1, ...); every other field empty or zero.
+    """
+    w.put(_STAMP, 4, *stamp)
+    w.string(frame)
+    w.string(NS)
+    w.put(_I3, 4, mid, kind, Marker.ADD)
+    w.put(_POSE, 8, *pose)
+    w.put(_D3, 8, *scale)
+    w.put(_F4, 4, *rgba)
+    w.put(_STAMP, 4, 0, 0)  # lifetime
+    w.put(_BOOL, 1, False)  # frame_locked
+    w.points(xyz)
+    w.put(_U32, 4, 0)  # colors[]
+    w.string('')  # texture_resource
+    w.put(_STAMP, 4, 0, 0)  # texture: header (stamp, frame_id), format, data[]
+    w.string('')
+    w.string('')
+    w.put(_U32, 4, 0)
+    w.put(_U32, 4, 0)  # uv_coordinates[]
+    w.string('')  # text
+    w.string('')  # mesh_resource
+    w.string('')  # mesh_file: filename, data[]
+    w.put(_U32, 4, 0)
+    w.put(_BOOL, 1, False)  # mesh_use_embedded_materials
+
+
+class FixedCdr:
+    """The CDR bytes of an array's fixed markers (static_specs), made once; stamps set later."""
+
+    def __init__(self, specs, frame: str):
+        """Write the fixed markers in frame, as the first of an array (after its count)."""
+        w = _Writer()
+        w.put(_U32, 4, 0)  # the array's count: scene_cdr's
+        self.stamp_at = []  # offset of each marker's header stamp
+        self.frame, self.n = frame, len(specs)
+        for mid, kind, rgba, width, xyz in specs:
+            w.align(4)
+            self.stamp_at.append(len(w.b))
+            _put_marker(w, mid, kind, frame, (0, 0), rgba, (width,) * 3, UNIT_POSE, xyz)
+        self.head = bytes(w.b)
+
+
+UNIT_POSE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # position 0, orientation identity
+
+
+def scene_cdr(fixed: FixedCdr, trail_xyz, pose, t_ns: int) -> bytes:
+    """
+    Return the CDR bytes of the MarkerArray scene_markers builds (the same message).
+
+    fixed: the FixedCdr of the station; trail_xyz: the trail points flat (x0, y0, 0.0,
+    x1, ...) [m]; pose (x, y, psi) of the vehicle or None; stamped t_ns [ns].
+    """
+    w = _Writer()
+    w.b = bytearray(fixed.head)
+    stamp = divmod(t_ns, cdr.NS)
+    _U32.pack_into(w.b, 4, fixed.n + 1 + (pose is not None))
+    for off in fixed.stamp_at:
+        _STAMP.pack_into(w.b, off, *stamp)
+    frame = fixed.frame
+    _put_marker(w, TRAIL, Marker.LINE_STRIP, frame, stamp, TRAIL_RGBA, (0.2,) * 3, UNIT_POSE,
+                trail_xyz)
+    if pose is not None:
+        x, y, psi = pose
+        _put_marker(w, VEHICLE, Marker.ARROW, frame, stamp, TRAIL_RGBA, ARROW_SCALE,
+                    (float(x), float(y), 0.0, 0.0, 0.0, *quaternion_of_yaw(psi)))
+    return bytes(w.b)
 
 
 class MarkerFeed:
@@ -94,10 +224,10 @@ class MarkerFeed:
         self.period_ns = int(round(1e9 / rate_hz))
         self.trail_period_ns = max(1, self.period_ns // 4)  # 4 trail samples per array
         self.period_ns = 4 * self.trail_period_ns  # a multiple of it
-        self.static = static_markers(self.station, self.switch_range, frame)  # built once
+        self.fixed = FixedCdr(static_specs(self.station, self.switch_range), frame)  # once
         self.next_trail_ns = self.next_pub_ns = -1
         self.trail = scene.Trail()
-        self.trail_points = []  # the trail as Points, oldest first (what is published)
+        self.trail_xyz = []  # the trail flat (x, y, 0.0 per point), oldest first
         self.pose = None
 
     def on_step(self, t_ns: int, m) -> None:
@@ -107,17 +237,15 @@ class MarkerFeed:
         tp = self.trail_period_ns  # due at multiples of it, so each publication has a sample
         self.next_trail_ns = (t_ns // tp + 1) * tp
         if m is not None:
-            x, y, psi = scene.pose_from_fixes(m.t_l, m.t_r, self.station)
-            self.pose = (float(x), float(y), float(psi))
+            self.pose = scene.pose_of_pair(m.t_l, m.t_r, self.station)
             if self.trail.add(self.pose[0], self.pose[1]):
-                self.trail_points.append(Point(x=self.pose[0], y=self.pose[1], z=0.0))
-                if len(self.trail_points) > len(self.trail.buf):  # as the ring dropped it
-                    del self.trail_points[0]
+                self.trail_xyz += (self.pose[0], self.pose[1], 0.0)
+                if len(self.trail_xyz) > 3 * len(self.trail.buf):  # as the ring dropped it
+                    del self.trail_xyz[:3]
         if t_ns >= self.next_pub_ns:
             self.next_pub_ns = (t_ns // self.period_ns + 1) * self.period_ns
             self.publish(t_ns)
 
     def publish(self, t_ns: int) -> None:
-        """Publish the scene now, stamped t_ns."""
-        self.pub.publish(scene_markers(self.station, self.switch_range, self.trail_points,
-                                       self.pose, self.frame, t_ns, self.static))
+        """Publish the scene now, stamped t_ns (CDR bytes: scene_cdr)."""
+        self.pub.publish(scene_cdr(self.fixed, self.trail_xyz, self.pose, t_ns))
