@@ -403,17 +403,40 @@ class _Live:
 
     def peaks(self):
         """Return the peak |commanded| tau per axis over the run (before saturation)."""
-        from rclpy.serialization import deserialize_message
-        from sensor_msgs.msg import JointState
-        peak = {'tau_u': 0.0, 'tau_v': 0.0, 'tau_w': 0.0}
-        idx = None
-        for raw in self.errors_raw:
-            msg = deserialize_message(raw, JointState)
-            if idx is None:
-                idx = {k: list(msg.name).index(k + '_cmd') for k in peak}
-            for k, i in idx.items():
-                peak[k] = max(peak[k], abs(msg.position[i]))
+        return error_peaks(self.errors_raw)
+
+
+def error_peaks(errors_raw) -> dict:
+    """
+    Return the peak |tau_*_cmd| per axis of docking/errors messages (JointState CDR bytes).
+
+    Bytes with the first message's layout (the controller's ros/cdr.NamedValues: same
+    frame_id and names, zero padding) are read at the values' offsets; any other message
+    is decoded by rclpy. (Decoding every message cost 0.2-0.4 s CPU after a paper run.)
+    """
+    import struct
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from .ros.cdr import NamedValues
+    peak = {'tau_u': 0.0, 'tau_v': 0.0, 'tau_w': 0.0}
+    if not errors_raw:
         return peak
+    first = deserialize_message(errors_raw[0], JointState)
+    names = list(first.name)
+    idx = {k: names.index(k + '_cmd') for k in peak}
+    layout = NamedValues(names, first.header.frame_id)
+    head, off, size = bytes(layout.buf[12:layout.offset]), layout.offset, len(layout.buf)
+    at = [(k, off + 8 * i) for k, i in idx.items()]
+    double = struct.Struct('<d').unpack_from
+    for raw in errors_raw:
+        if len(raw) == size and raw[12:off] == head:  # (after the encapsulation and stamp)
+            for k, o in at:
+                peak[k] = max(peak[k], abs(double(raw, o)[0]))
+            continue
+        msg = deserialize_message(raw, JointState)
+        for k in peak:
+            peak[k] = max(peak[k], abs(msg.position[list(msg.name).index(k + '_cmd')]))
+    return peak
 
 
 def _summary(monitor, live, scenario, wall_s):

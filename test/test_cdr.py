@@ -320,3 +320,32 @@ def test_nul_in_a_string_is_refused_everywhere():
                  lambda: NamedValues(['x'], frame_id='\x00')):
         with pytest.raises(ValueError, match='NUL'):
             make()
+
+
+def test_error_peaks_read_at_the_offsets_as_rclpy_decodes():
+    """
+    Check harness.error_peaks reads the controller's errors as rclpy decodes them.
+
+    Its docking/errors bytes are read at the values' offsets; a message of another
+    layout is decoded by rclpy. Broken on purpose once: the offsets taken one double early
+    (tau_u for tau_v) failed.
+    """
+    import random
+    from auv_docking.harness import error_peaks
+    from auv_docking.nodes.docking_controller import ERROR_NAMES
+    from sensor_msgs.msg import JointState
+    rng = random.Random(11)
+    pack = cdr.NamedValues(ERROR_NAMES)
+    raws = [pack.pack(k * 10_000_000, [rng.uniform(-5e4, 5e4) for _ in ERROR_NAMES])
+            for k in range(200)]
+    other = JointState(name=['tau_w_cmd', 'tau_u_cmd', 'tau_v_cmd'],
+                       position=[-9e4, 1.0, 2.0])  # another layout: the largest tau_w
+    other.header.frame_id = 'base_link'
+    raws.insert(50, serialize_message(other))
+    want = {'tau_u': 0.0, 'tau_v': 0.0, 'tau_w': 0.0}
+    for raw in raws:
+        msg = deserialize_message(raw, JointState)
+        for k in want:
+            want[k] = max(want[k], abs(msg.position[list(msg.name).index(k + '_cmd')]))
+    assert error_peaks(raws) == want and want['tau_w'] == 9e4
+    assert error_peaks([]) == {'tau_u': 0.0, 'tau_v': 0.0, 'tau_w': 0.0}

@@ -18,10 +18,10 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from rclpy.publisher import Publisher
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
-from rclpy.publisher import Publisher
 from visualization_msgs.msg import MarkerArray
 
 from .options import CONTROLLER_READS, ControllerOptions

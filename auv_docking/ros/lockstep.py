@@ -86,8 +86,9 @@ class Lockstep:
 
     def horizon_ns(self, period_ns: int) -> int:
         """
-        Return the stamp [ns] of the step being computed: the pending marker's, else the one
-        after the last step run (period_ns on); input stamps may not run ahead of it.
+        Return the stamp [ns] of the step being computed; input stamps may not pass it.
+
+        The pending marker's, else the one after the last step run (period_ns [ns] on).
         """
         nxt = (-1 if self.last_ns is None else self.last_ns) + period_ns
         pending = self.pending_ns
