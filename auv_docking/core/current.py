@@ -249,7 +249,7 @@ def decline_filtered(y: float, cross: float, h: float, e) -> float:
     First order, exact for an input held over h: y + (1 - exp(-h / T)) (cross - y),
     T = estimator.decline_filter (0: the estimate itself). The estimate carries the DVL
     noise at its own bandwidth (std ~0.013 m/s, 6 % of the limit, with Section 4's
-    0.1 m/s); the 15 s low-pass takes it to ~0.002 m/s, so that a 90 % current stays
+    0.1 m/s); the 15 s low-pass takes it to a few mm/s, so that a 90 % current stays
     below decline_ratio and a current beyond the limit declines (docs/currents.md).
     The same at any step: the continuous loop updates it on step bounds, the discrete
     controller per control period.
