@@ -193,3 +193,24 @@ def test_autoactivate_of_the_wrong_type_is_refused():
         with pytest.raises(ParameterError, match=r'autoactivate: wrong type .* got 3'):
             add(DockingController(context=ctx, cli_args=['--ros-args', '-p',
                                                          'autoactivate:=3']))
+
+
+def test_plain_publish_keeps_a_wrapper_on_the_instance():
+    """
+    plain_publish skips rclpy's enabled check but keeps a publish wrapped on the instance.
+
+    ros/tap wraps `pub.publish` to record a --processes bag. Broken once: with the class's
+    Publisher.publish always returned, test_bags_processes lost cmd/wrench from the bag
+    (KeyError 'cmd/wrench') and this test failed.
+    """
+    from auv_docking.ros.managed import plain_publish
+    from rclpy.lifecycle import LifecycleNode
+    from rclpy.publisher import Publisher
+    with ros_graph() as (ctx, add):
+        node = add(LifecycleNode('plain_publish_probe', context=ctx))
+        pub = node.create_lifecycle_publisher(WrenchStamped, 'probe/wrench', 10)
+        plain = plain_publish(pub)
+        assert plain.__func__ is Publisher.publish and plain.__self__ is pub
+        seen = []
+        pub.publish = seen.append
+        assert plain_publish(pub) is pub.publish

@@ -18,7 +18,6 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped, WrenchStamped
-from rclpy.publisher import Publisher
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -35,7 +34,7 @@ from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
 from ..ros.events import state_events
 from ..ros.lockstep import Lockstep, RESEND
-from ..ros.managed import ManagedNode
+from ..ros.managed import ManagedNode, plain_publish
 from ..ros.markers import MarkerFeed
 from ..ros.params import declare_scenario
 from ..ros.run import run_node
@@ -45,10 +44,6 @@ ERROR_NAMES = ['stage', 'range', 'l_x', 'l_y', 'alpha_1', 'z1', 'z2', 'z3x', 'z3
                'tau_w_cmd', 'psi_hat_Du', 'psi_hat_Duu', 'psi_hat_Dv', 'psi_hat_Dvv',
                'psi_hat_Dw', 'psi_hat_Dww', 'current_x', 'current_y']
 CURRENT_FRAME = 'station'  # docking/current: see the module docstring
-# A lockstep step publishes through the plain publish of its lifecycle publishers: control()
-# runs only while active, when they are enabled (ros/managed: enabled before `active` is
-# set, disabled after it is cleared), and rclpy's enabled check costs two Python calls.
-_publish = Publisher.publish
 
 
 def error_values(cs, out, t: float, m: Measurement) -> list:
@@ -111,6 +106,10 @@ class DockingController(ManagedNode):
         # node's interface does not depend on a parameter)
         self.current_pub = own(self.create_lifecycle_publisher(
             Vector3Stamped, 'docking/current', qos.MONITOR))
+        # A step publishes through ros/managed.plain_publish: control() runs only while
+        # active, when these are enabled, and rclpy's enabled check costs two Python calls.
+        self.send_cmd, self.send_err, self.send_current = (
+            plain_publish(p) for p in (self.cmd_pub, self.err_pub, self.current_pub))
         # Inputs are taken as CDR bytes and decoded by ros/cdr (a few us instead of building
         # message objects); a malformed message is counted and dropped.
         for side in ('left', 'right'):
@@ -264,13 +263,13 @@ class DockingController(ManagedNode):
         if self.gate:
             self.gate.ran(t_ns)
         self.last_cmd = convert.wrench_cdr(res.tau, t_ns, self.frame)
-        _publish(self.cmd_pub, self.last_cmd)  # (active: see _publish)
+        self.send_cmd(self.last_cmd)  # (active: see plain_publish)
         if res.out is not None:
-            _publish(self.err_pub, self.err_cdr.pack(
+            self.send_err(self.err_cdr.pack(
                 t_ns, error_values(self.cs, res.out, t, res.measurement)))
             if self.estimating:
-                _publish(self.current_pub, convert.vector3_cdr(current_estimate(self.cs),
-                                                               t_ns, CURRENT_FRAME))
+                self.send_current(convert.vector3_cdr(current_estimate(self.cs), t_ns,
+                                                      CURRENT_FRAME))
         if (self.rt.stage, res.faults) != self.published:
             self.publish_state()
         mk = self.markers

@@ -14,8 +14,10 @@ exits with that one line (ros/run.py).
 """
 
 import sys
+from types import MethodType
 
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.publisher import Publisher
 
 from .events import overrides_count, params_files, start_events
 from .paramfiles import check_node_blocks
@@ -23,6 +25,19 @@ from .params import parameter_overrides
 from ..core.params import ParameterError
 
 OK, FAILED = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+def plain_publish(pub):
+    """
+    Return pub's publish without rclpy's lifecycle enabled check, for code run while active.
+
+    A lifecycle publisher is enabled before the node is `active` and disabled after (see
+    ManagedNode), so a hot path that runs only while active may skip the check (two Python
+    calls a message). A publish wrapped on the instance is kept as it is: ros/tap's wrapper
+    is what records the message in a --processes bag (without it, cmd/wrench, docking/errors
+    and docking/current went missing from those bags).
+    """
+    return pub.__dict__.get('publish') or MethodType(Publisher.publish, pub)
 
 
 class ManagedNode(LifecycleNode):
