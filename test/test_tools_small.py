@@ -115,9 +115,15 @@ def test_montecarlo_says_when_it_compiles(monkeypatch, capsys):
 
 
 def test_kernel_cached_looks_in_numba_cache(monkeypatch, tmp_path):
-    """Check kernel_cached finds run_batch's index file in numba's cache folder only."""
+    """
+    Check kernel_cached finds run_batch's index file in the kernels' cache folder only.
+
+    numba's own setting is the user's again after the import (empty by default): the
+    check globbed that, the working folder, and said "compiling" before every campaign.
+    """
     from auv_docking.core import batch
-    monkeypatch.setattr(batch.numba_config, 'CACHE_DIR', str(tmp_path))
+    assert batch.KERNEL_CACHE_DIR and batch.KERNEL_CACHE_DIR != batch.numba_config.CACHE_DIR
+    monkeypatch.setattr(batch, 'KERNEL_CACHE_DIR', str(tmp_path))
     assert not batch.kernel_cached()
     (tmp_path / 'core_x').mkdir()
     (tmp_path / 'core_x' / 'batch.run_batch-297.py311.nbi').write_bytes(b'')

@@ -59,8 +59,14 @@ if not _USER_CACHE_DIR:  # NUMBA_CACHE_DIR, when set, wins
 
 
 def kernel_cached() -> bool:
-    """Tell whether numba's cache holds a compiled run_batch (else the first call compiles)."""
-    return any(Path(numba_config.CACHE_DIR).glob('**/batch.run_batch-*.nbi'))
+    """
+    Tell whether the kernels' cache folder holds a compiled run_batch (else it compiles).
+
+    The folder is the one the kernels were bound to at import (KERNEL_CACHE_DIR), not
+    numba's setting of now, which this module gives back to the user's value. The index
+    is one file for both kernels (estimator on and off): one of them cached counts.
+    """
+    return any(Path(KERNEL_CACHE_DIR).glob('**/batch.run_batch-*.nbi'))
 
 
 def noise_tables(noise, t_max: float, seeds) -> np.ndarray:
@@ -142,4 +148,5 @@ def run_batch(x0s, tables, s, rec_every, traj, events, final, ws, no_log):
         run_one(x0s[i], tables[i], s, rec_every, traj[i], events[i], final[i], no_log, ws)
 
 
+KERNEL_CACHE_DIR = numba_config.CACHE_DIR  # where run_one and run_batch are cached
 numba_config.CACHE_DIR = _USER_CACHE_DIR  # the folder is bound when a kernel is defined

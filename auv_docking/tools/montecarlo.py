@@ -113,12 +113,12 @@ def format_summary(summ: dict) -> str:
 
 
 def _say_if_compiling(s):
-    """Say on stderr that the first run compiles the batch kernel (silent for ~20 s)."""
+    """Say on stderr that the first run compiles the batch kernel (silent for a minute)."""
     from ..core.batch import kernel_cached
     from ..core.batch_py import needs_python_engine
     if not needs_python_engine(s) and not kernel_cached():
         print('docking_montecarlo: compiling the batch kernel (first run after an install '
-              'or a change of the core, about 20 s; cached afterwards)', file=sys.stderr,
+              'or a change of the core, about a minute; cached afterwards)', file=sys.stderr,
               flush=True)
 
 
