@@ -32,7 +32,7 @@ from numba.core.errors import NumbaIRAssumptionWarning
 import numpy as np
 
 from . import loop
-from .current import current_at
+from .current import current_at, is_steady
 from .jit import as_tuple
 from .supervisor import EVENTS
 from .usbl import NOISE_COLS, noise_table
@@ -119,7 +119,7 @@ def kernel_scenario(s):
     """
     st = as_tuple(s)
     c = st.current
-    if c.rotation_rate == 0.0 and c.strength_amplitude == 0.0 and c.speed != 0.0:
+    if is_steady(c) and c.speed != 0.0:
         x, y = _current_at(c, 0.0)
         st = st._replace(current=c._replace(x=x, y=y, speed=0.0))
     return st

@@ -241,6 +241,11 @@ def stage1_law_c(t_l, t_r, u: float, v: float, w: float, cb, g, veh) -> Stage1Te
     return Stage1Terms(z1, z2, z3, z4, (vdx, vdy), vd_dot, omega_d, omega_d_dot, tau_u, tau_w)
 
 
+def is_steady(c) -> bool:
+    """Tell whether current section c is constant in time (no rotation, no strength swing)."""
+    return c.rotation_rate == 0.0 and c.strength_amplitude == 0.0
+
+
 @jitable
 def decline_filtered(y: float, cross: float, h: float, e) -> float:
     """

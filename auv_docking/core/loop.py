@@ -304,7 +304,8 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     compiled without reference counting (core.batch).
     """
     rate, dt, t_max = s.noise.rate_hz, s.sim.dt, s.sim.t_max
-    X = initial_state(x0, s, noise_sample(table, 0.0, rate), ws[0])
+    nz0 = noise_sample(table, 0.0, rate)
+    X = initial_state(x0, s, nz0, ws[0])
     stage = HOMING if is_choice(s.approach.mode, 'anywhere') else STAGE1
     side, prof = 0.0, (0.0, 0.0, 1.0)
     t_hand, t_switch, t_dock = NAN, NAN, NAN
@@ -313,7 +314,6 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     c_f, t_f = 0.0, 0.0  # the decline's low-passed cross-track estimate, its time
     dock = dock_position(s.station)
     t, tau_last = 0.0, (0.0, 0.0, 0.0)
-    nz0 = noise_sample(table, 0.0, rate)
     have_prev, Xp, tp, hp, pp = False, X, 0.0, 0.0, (stage, side, prof, nz0, hold)
     p_last = (X[0], X[1])
     crossings, k, j = 0, 0, 0

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from .options import PLANT_READS, PlantOptions
-from ..core.current import current_at
+from ..core.current import current_at, is_steady
 from ..core.usbl import measure, noise_row, noise_table
 from ..core.vehicle import rk4_plant
 from ..ros import convert, qos
@@ -46,8 +46,7 @@ class PlantSimulator(Node):
         self.tau = (0.0, 0.0, 0.0)
         self.noise = noise_table(s.noise, s.sim.t_max)
         c = s.current  # a steady current (no rotation, no tide) is current_at's for any t
-        self.steady_current = (current_at(c, 0.0) if c.rotation_rate == 0.0
-                               and c.strength_amplitude == 0.0 else None)
+        self.steady_current = current_at(c, 0.0) if is_steady(c) else None
         self.running = False
         self.finished = False
         self.waiting_cmd = False

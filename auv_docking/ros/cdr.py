@@ -123,6 +123,59 @@ def _string(raw, start: int, n: int) -> str:
     return bytes(b[:-1]).decode('utf-8')  # UnicodeDecodeError is a ValueError
 
 
+class Writer:
+    """
+    CDR bytes (little endian, after ENCAPSULATION) written field by field.
+
+    For the messages no Layout fits (NamedValues, ros/markers' MarkerArray); alignment
+    counts from the payload start, after the 4 encapsulation bytes.
+    """
+
+    __slots__ = ('b',)
+
+    def __init__(self, head: bytes = ENCAPSULATION):
+        """Start from head: the encapsulation, or bytes written before (they are copied)."""
+        self.b = bytearray(head)
+
+    def align(self, n: int):
+        """Pad with zeros to a multiple of n bytes from the payload start."""
+        p = len(self.b) - 4
+        self.b += bytes(_align(p, n) - p)
+
+    def put(self, st: struct.Struct, align: int, *values):
+        """Write values with st, aligned to align bytes from the payload start."""
+        self.align(align)
+        self.b += st.pack(*values)
+
+    def u32(self, v: int):
+        """Write a uint32 (a sequence's length, or a count)."""
+        self.put(_U32, 4, v)
+
+    def stamp(self, sec: int, nanosec: int):
+        """Write a builtin_interfaces/Time."""
+        self.put(_STAMP, 4, sec, nanosec)
+
+    def string(self, s: str):
+        """Write a string: uint32 length with its NUL, UTF-8, NUL."""
+        e = _encode(s)
+        self.u32(len(e))
+        self.b += e
+
+    def doubles(self, values, count: int):
+        """Write a sequence of count elements made of doubles, given flat (values)."""
+        self.u32(count)
+        if values:
+            self.put(struct.Struct(f'<{len(values)}d'), 8, *values)
+
+    def set_u32(self, offset: int, v: int):
+        """Overwrite the uint32 at offset (a count known only later)."""
+        _U32.pack_into(self.b, offset, v)
+
+    def set_stamp(self, offset: int, stamp):
+        """Overwrite the Time at offset with stamp (sec, nanosec)."""
+        _STAMP.pack_into(self.b, offset, *stamp)
+
+
 class Template:
     """The CDR bytes of one message with fixed frame ids; pack fills stamp and values in."""
 
@@ -205,20 +258,19 @@ class NamedValues:
     """
 
     def __init__(self, names, frame_id: str = ''):
-        buf = bytearray(ENCAPSULATION + bytes(8))
-        for s in [frame_id]:
-            b = _encode(s)
-            buf += _U32.pack(len(b)) + b
-        buf += bytes(_align(len(buf) - 4, 4) - (len(buf) - 4)) + _U32.pack(len(names))
+        w = Writer(ENCAPSULATION + bytes(8))  # the stamp: set by pack
+        w.string(frame_id)
+        w.u32(len(names))
         for s in names:
-            b = _encode(s)
-            buf += bytes(_align(len(buf) - 4, 4) - (len(buf) - 4)) + _U32.pack(len(b)) + b
-        buf += bytes(_align(len(buf) - 4, 4) - (len(buf) - 4)) + _U32.pack(len(names))
-        buf += bytes(_align(len(buf) - 4, 8) - (len(buf) - 4))
-        self.offset = len(buf)
+            w.string(s)
+        w.u32(len(names))
+        w.align(8)
+        self.offset = len(w.b)
         self.values = struct.Struct(f'<{len(names)}d')
-        buf += bytes(self.values.size) + _U32.pack(0) + _U32.pack(0)  # velocity, effort
-        self.buf = buf
+        w.b += bytes(self.values.size)
+        w.u32(0)  # velocity[]
+        w.u32(0)  # effort[]
+        self.buf = w.b
 
     def pack(self, t_ns: int, values) -> bytes:
         """Return the CDR bytes stamped t_ns [ns] with position[] = values."""

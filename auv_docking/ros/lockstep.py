@@ -90,7 +90,7 @@ class Lockstep:
 
         The pending marker's, else the one after the last step run (period_ns [ns] on).
         """
-        nxt = (-1 if self.last_ns is None else self.last_ns) + period_ns
+        nxt = self.step_ns() + period_ns
         pending = self.pending_ns
         return nxt if pending is None or pending < nxt else pending
 

@@ -102,45 +102,12 @@ def scene_markers(station, switch_range: float, trail_xy, pose, frame: str, t_ns
     return out
 
 
-class _Writer:
-    """CDR (XCDR1 little endian, ros/cdr) bytes written field by field."""
-
-    __slots__ = ('b',)
-
-    def __init__(self):
-        self.b = bytearray(cdr.ENCAPSULATION)
-
-    def align(self, n: int):
-        """Pad with zeros to a multiple of n bytes from the payload start."""
-        pad = (len(self.b) - 4) % n
-        if pad:
-            self.b += bytes(n - pad)
-
-    def put(self, st: struct.Struct, align: int, *values):
-        """Write values with st, aligned to align bytes from the payload start."""
-        self.align(align)
-        self.b += st.pack(*values)
-
-    def string(self, s: str):
-        """Write a string: uint32 length with its NUL, UTF-8, NUL."""
-        e = cdr._encode(s)
-        self.put(_U32, 4, len(e))
-        self.b += e
-
-    def points(self, xyz):
-        """Write a geometry_msgs/Point[] from its values flat (x0, y0, z0, x1, ...)."""
-        n = len(xyz)
-        self.put(_U32, 4, n // 3)
-        if n:
-            self.put(struct.Struct(f'<{n}d'), 8, *xyz)
-
-
-_U32, _I3, _STAMP = struct.Struct('<I'), struct.Struct('<3i'), struct.Struct('<iI')
+_I3 = struct.Struct('<3i')
 _POSE, _D3, _F4 = struct.Struct('<7d'), struct.Struct('<3d'), struct.Struct('<4f')
 _BOOL = struct.Struct('<?')
 
 
-def _put_marker(w: _Writer, mid: int, kind: int, frame: str, stamp, rgba, scale, pose,
+def _put_marker(w: cdr.Writer, mid: int, kind: int, frame: str, stamp, rgba, scale, pose,
                 xyz=()):
     """
     Write one Marker as _marker builds it: ns 'docking', action ADD, pose and scale.
@@ -148,27 +115,27 @@ def _put_marker(w: _Writer, mid: int, kind: int, frame: str, stamp, rgba, scale,
     stamp (sec, nanosec), pose (x, y, z, qx, qy, qz, qw), xyz the points flat
     (x0, y0, z0, x1, ...); every other field empty or zero.
     """
-    w.put(_STAMP, 4, *stamp)
+    w.stamp(*stamp)
     w.string(frame)
     w.string(NS)
     w.put(_I3, 4, mid, kind, Marker.ADD)
     w.put(_POSE, 8, *pose)
     w.put(_D3, 8, *scale)
     w.put(_F4, 4, *rgba)
-    w.put(_STAMP, 4, 0, 0)  # lifetime
+    w.stamp(0, 0)  # lifetime
     w.put(_BOOL, 1, False)  # frame_locked
-    w.points(xyz)
-    w.put(_U32, 4, 0)  # colors[]
+    w.doubles(xyz, len(xyz) // 3)  # points[]
+    w.u32(0)  # colors[]
     w.string('')  # texture_resource
-    w.put(_STAMP, 4, 0, 0)  # texture: header (stamp, frame_id), format, data[]
+    w.stamp(0, 0)  # texture: header (stamp, frame_id), format, data[]
     w.string('')
     w.string('')
-    w.put(_U32, 4, 0)
-    w.put(_U32, 4, 0)  # uv_coordinates[]
+    w.u32(0)
+    w.u32(0)  # uv_coordinates[]
     w.string('')  # text
     w.string('')  # mesh_resource
     w.string('')  # mesh_file: filename, data[]
-    w.put(_U32, 4, 0)
+    w.u32(0)
     w.put(_BOOL, 1, False)  # mesh_use_embedded_materials
 
 
@@ -177,8 +144,8 @@ class FixedCdr:
 
     def __init__(self, specs, frame: str):
         """Write the fixed markers in frame, as the first of an array (after its count)."""
-        w = _Writer()
-        w.put(_U32, 4, 0)  # the array's count: scene_cdr's
+        w = cdr.Writer()
+        w.u32(0)  # the array's count: scene_cdr's
         self.stamp_at = []  # offset of each marker's header stamp
         self.frame, self.n = frame, len(specs)
         for mid, kind, rgba, width, xyz in specs:
@@ -198,12 +165,11 @@ def scene_cdr(fixed: FixedCdr, trail_xyz, pose, t_ns: int) -> bytes:
     fixed: the FixedCdr of the station; trail_xyz: the trail points flat (x0, y0, 0.0,
     x1, ...) [m]; pose (x, y, psi) of the vehicle or None; stamped t_ns [ns].
     """
-    w = _Writer()
-    w.b = bytearray(fixed.head)
+    w = cdr.Writer(fixed.head)
     stamp = divmod(t_ns, cdr.NS)
-    _U32.pack_into(w.b, 4, fixed.n + 1 + (pose is not None))
+    w.set_u32(4, fixed.n + 1 + (pose is not None))
     for off in fixed.stamp_at:
-        _STAMP.pack_into(w.b, off, *stamp)
+        w.set_stamp(off, stamp)
     frame = fixed.frame
     _put_marker(w, TRAIL, Marker.LINE_STRIP, frame, stamp, TRAIL_RGBA, (0.2,) * 3, UNIT_POSE,
                 trail_xyz)
