@@ -17,9 +17,11 @@ import sys
 import threading
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.task import Future
 
 from .paramfiles import check_node_blocks, params_files_of
 from .tap import tapped_class
@@ -139,16 +141,39 @@ class StopRequest:
         return self.reason is not None
 
 
-def spin(executor, context, stop: StopRequest):
+STOP_POLL_S = 0.1  # [s] how often the spin looks at a stop request (steady clock)
+SPIN_SLICE_S = 3600.0  # [s] the EventsExecutor's spin timeout (see spin)
+
+
+def spin(executor, node, stop: StopRequest):
     """
     Spin until a stop request or shutdown, returning between callbacks.
 
-    spin_once with a timeout in a loop, for both executors: the EventsExecutor's own
-    spin() does not return on shutdown in this rclpy build and keeps a core busy, and the
-    loop is where a signal's request is seen (within 0.1 s).
+    The executor spins until a future that a steady-clock timer of node completes, every
+    STOP_POLL_S, once a stop is requested (a signal's Python handler runs in the next
+    callback, that timer's at the latest) or the context is shut down. So a stop is seen
+    within 0.1 s, and spinning costs nothing per callback: the loop of `spin_once(0.1)`
+    this replaced cost 6-9 us a callback with the EventsExecutor (its Python loop and
+    checks), and the SingleThreadedExecutor made a timeout timer at every wait.
+    The EventsExecutor is given a finite timeout (SPIN_SLICE_S): in this rclpy build its
+    spin() and spin_until_future_complete() without one run no callback and keep a core
+    busy. The SingleThreadedExecutor gets none (with one it would poll its clock).
     """
-    while context.ok() and not stop.stopped():
-        executor.spin_once(timeout_sec=0.1)
+    done = Future()
+    context = node.context
+
+    def poll():
+        if not done.done() and (stop.stopped() or not context.ok()):
+            done.set_result(stop.reason)
+
+    timer = node.create_timer(STOP_POLL_S, poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    try:
+        poll()  # a stop requested before the first spin
+        slice_s = None if isinstance(executor, SingleThreadedExecutor) else SPIN_SLICE_S
+        while not done.done() and context.ok():
+            executor.spin_until_future_complete(done, timeout_sec=slice_s)
+    finally:
+        node.destroy_timer(timer)
 
 
 def run_node(node_cls, args=None):
@@ -177,7 +202,7 @@ def run_node(node_cls, args=None):
         check_node_blocks(files, node.get_fully_qualified_name())
         executor = make_executor()
         executor.add_node(node)
-        spin(executor, node.context, stop)
+        spin(executor, node, stop)
     except (ParameterError, ValueError) as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
