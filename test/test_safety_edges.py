@@ -634,13 +634,15 @@ def started_with_current(stage_from, c_x, t_start=0.0):
     """
     Return (controller state in stage 1 or homing with current estimate (c_x, 0), t).
 
-    The decline's low-passed estimate (cur[10], current.decline_filtered) is c_x as well.
+    The decline's low-passed estimate (cur.c_f, current.decline_filtered) is c_x as well.
     """
     from dataclasses import replace
     s = EST if stage_from == Stage.STAGE1 else EST.with_values({'approach.mode': 'anywhere'})
     cs = controller.initial_state(s, started=True)
     assert cs.sup.stage == stage_from
-    cs = replace(cs, cur=(40.0, 1.0, 0.0, c_x, 0.0, 1.0, 0.0, 0.0, 0.0, t_start, c_x))
+    from auv_docking.core import current as cur
+    cs = replace(cs, cur=cur.Memory(40.0, cur.Estimate(1.0, 0.0, c_x, 0.0), (1.0, 0.0, 0.0, 0.0),
+                                    t_start, c_x))
     return cs, s
 
 
@@ -653,7 +655,7 @@ def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stag
     estimator running for 40 s: declined (reason current_exceeds_authority, the stage
     left and the hold point kept); at 0.1 m/s it resumes that stage. Stage 2 is never
     declined. Fails on: the stage filter's `not in` -> `in`, the resume not to
-    `declined_from`, `t - cs.cur[9]` -> `+` (t_start 30 s: 10 s run, still settling).
+    `declined_from`, `t - cs.cur.t_start` -> `+` (t_start 30 s: 10 s run, still settling).
     """
     from dataclasses import replace
     from auv_docking.core import current as cur
@@ -664,7 +666,7 @@ def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stag
     assert d.sup.stage == Stage.DECLINED and d.declined_from == stage_from
     assert d.sup.reason.startswith(cur.REASON) and d.hold == cur.hold_point(
         m.t_l, m.t_r, 35.0)
-    low = cs.cur[:3] + (0.1,) + cs.cur[4:10] + (0.1,)  # estimate and low-pass 0.1 m/s
+    low = cs.cur._replace(est=cs.cur.est._replace(c_x=0.1), c_f=0.1)  # both 0.1 m/s
     back = controller.decline_step(replace(d, cur=low), m,
                                    41.0, s)
     assert back.sup.stage == stage_from and back.sup.reason.startswith('resumed')

@@ -37,16 +37,14 @@ class ControllerState:
     l_x_bar: float = 0.0  # [m] low-passed l_x of the homing hand-over (mode anywhere)
     l_y_bar: float = 0.0  # [m] low-passed |l_y| of the hand-over, from the first fix
     obs: observer.Memory | None = None  # station observer, between steps
-    cur: tuple | None = None  # current estimator: t, u_hat, v_hat, c_sx, c_sy, u, v, w, b,
-    #                           t_start, c_f (the decline's low-passed c_sx; SI;
-    #                           core.current), None until its first step
+    cur: 'cur.Memory | None' = None  # current estimator, None until its first step
     declined_from: Stage | None = None  # the stage a decline left (resumed after)
     hold: tuple | None = None  # [m] declined: hold point, station frame
 
 
 def current_estimate(cs: ControllerState) -> tuple:
     """Return the station-frame current estimate (c_x, c_y) [m/s] (0 before the first)."""
-    return (0.0, 0.0) if cs.cur is None else (cs.cur[3], cs.cur[4])
+    return (0.0, 0.0) if cs.cur is None else (cs.cur.est.c_x, cs.cur.est.c_y)
 
 
 def current_body(cs: ControllerState, m: Measurement) -> tuple:
@@ -101,7 +99,7 @@ def law_current(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: 
     """
     cb = current_body(cs, m)
     if s.estimator.filter_velocity and cs.cur is not None:
-        m = Measurement(m.t_l, m.t_r, cs.cur[1], cs.cur[2], m.w)
+        m = Measurement(m.t_l, m.t_r, cs.cur.est.u_hat, cs.cur.est.v_hat, m.w)
     if stage == Stage.HOMING:
         vl, vr = approach.virtual_fixes(m.t_l, m.t_r, cs.side, s.approach.lateral_offset)
         terms = cur.stage1_law_c(vl, vr, m.u, m.v, m.w, cb, s.stage1, s.vehicle)
@@ -134,17 +132,17 @@ def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario)
     b = cur.bearing(m.t_l, m.t_r)
     o = cs.cur
     if o is None:
-        x, t0 = cur.initial(m.u, m.v), t
-        c_f = x[2]
+        est, t0 = cur.Estimate(*cur.initial(m.u, m.v)), t
+        c_f = est.c_x
     else:
-        h, t0 = t - o[0], o[9]
+        h, t0 = t - o.t, o.t_start
         if 0.0 <= h <= s.safety.velocity_timeout:
-            x = cur.step(o[1:5], o[5:9], (m.u, m.v, m.w, b), cs.tau_last, h, s.vehicle,
-                         s.estimator)
+            est = cur.Estimate(*cur.step(o.est, o.seen, (m.u, m.v, m.w, b), cs.tau_last, h,
+                                         s.vehicle, s.estimator))
         else:
-            x = (m.u, m.v, o[3], o[4])
-        c_f = cur.decline_filtered(o[10], x[2], h, s.estimator)
-    return replace(cs, cur=(t, *x, m.u, m.v, m.w, b, t0, c_f))
+            est = o.est._replace(u_hat=m.u, v_hat=m.v)
+        c_f = cur.decline_filtered(o.c_f, est.c_x, h, s.estimator)
+    return replace(cs, cur=cur.Memory(t, est, (m.u, m.v, m.w, b), t0, c_f))
 
 
 def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
@@ -152,12 +150,12 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     stage = cs.sup.stage
     if stage not in (Stage.HOMING, Stage.STAGE1, Stage.DECLINED):
         return cs
-    c_x = cs.cur[10]  # the low-passed cross-track estimate (current.decline_filtered)
+    c_x = cs.cur.c_f  # the low-passed cross-track estimate (current.decline_filtered)
     v_lim = cur.authority_limit(s.vehicle, s.actuation)
     code = sup.STAGE_CODE[stage]
     left = sup.STAGE_CODE[cs.declined_from] if cs.declined_from is not None else code
     new, left, hold = cur.decline_update(
-        code, left, cs.hold, c_x, t - cs.cur[9], range_to_dock(m.t_l, m.t_r), m.t_l, m.t_r,
+        code, left, cs.hold, c_x, t - cs.cur.t_start, range_to_dock(m.t_l, m.t_r), m.t_l, m.t_r,
         s.supervisor.switch_range, s.estimator, v_lim)
     if new == code:
         return cs

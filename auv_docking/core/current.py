@@ -62,6 +62,7 @@ below the force that holds the vehicle against a current.
 """
 
 import math
+from typing import NamedTuple
 
 from .jit import jitable
 from .stage1 import alpha_1, Stage1Terms
@@ -122,6 +123,25 @@ def to_body(c_s, b: float):
     """Return c_b = R(b) c_s, station-frame components seen in the body [m/s]."""
     c, s = math.cos(b), math.sin(b)
     return c * c_s[0] - s * c_s[1], s * c_s[0] + c * c_s[1]
+
+
+class Estimate(NamedTuple):
+    """The estimator state o of `step` (velocity first, then the current)."""
+
+    u_hat: float  # [m/s] predicted over-ground surge velocity (body)
+    v_hat: float  # [m/s] predicted over-ground sway velocity (body)
+    c_x: float  # [m/s] current estimate, station frame: cross-track
+    c_y: float  # [m/s] along-track
+
+
+class Memory(NamedTuple):
+    """What the discrete estimator (controller.estimate_current) keeps between steps."""
+
+    t: float  # [s] time of its last step
+    est: Estimate  # at t
+    seen: tuple  # (u, v [m/s], w [rad/s], b [rad]) measured at t: step's m0 next time
+    t_start: float  # [s] when it started (no decline decision before settle_time)
+    c_f: float  # [m/s] the decline's low-passed c_x (decline_filtered)
 
 
 @jitable
