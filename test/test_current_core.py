@@ -13,6 +13,7 @@ from auv_docking.core import current as cur
 from auv_docking.core.params import Current, Estimator, ParameterError, Scenario
 from auv_docking.core.stage1 import lyapunov_v1, stage1_law, v1_dot_paper
 from auv_docking.core.stage2 import lyapunov_v5, stage2_law, v5_dot_paper
+from auv_docking.core.supervisor import DECLINED, STAGE1
 from auv_docking.core.usbl import transponders_body
 from auv_docking.core.vehicle import dynamics, psi_v_true, psi_w_true
 import numpy as np
@@ -244,14 +245,89 @@ def test_stage2_compensated_v5_identity():
 def test_decide_hysteresis():
     """Declines at decline_ratio v_lim, holds until resume_ratio v_lim, none while settling."""
     e = Estimator(enabled=True)
+    v, nan = 0.2, math.nan
+
+    def dec(declined, c, t_run, committed, gate=False):
+        return cur.decide(declined, c, nan, t_run, committed, gate, e, v)
+    assert not dec(False, 0.5, 10.0, False)  # settling
+    assert not dec(False, 0.189, 31.0, False)
+    assert dec(False, -0.19, 31.0, False)
+    assert not dec(False, 0.5, 31.0, True)  # committed: no new decline
+    assert not dec(False, 0.18, 31.0, False, gate=True)  # commit_time 0: no gate
+    assert cur.decide(True, 0.171, 0.171, 40.0, True, False, e, v)  # hysteresis band
+    assert not cur.decide(True, 0.17, 0.17, 40.0, False, False, e, v)
+    assert not cur.decide(False, 0.5, nan, 40.0, False, False,
+                          Estimator(enabled=True, decline=False), v)
+
+
+def test_decide_on_the_resume_average_and_the_commit_gate():
+    """
+    After the first decline every decision is on c_r; the commit gate before commit_time.
+
+    resume_filter 120 s, commit_time 75 s, commit_ratio 0.8 (config/currents.yaml),
+    v_lim 0.2 m/s. Broken on purpose once each: the decision on c_f after a decline
+    (c_f 0.1 resumed while c_r 0.19 held), no resume-before-commit_time rule (resumed
+    at 60 s), the gate without its band (declined 60 m out at 0.17 m/s) or without
+    commit_time (declined at 80 s).
+    """
+    e = Estimator(enabled=True, resume_filter=120.0, commit_time=75.0, commit_ratio=0.8,
+                  resume_ratio=0.92)
     v = 0.2
-    assert not cur.decide(False, 0.5, 10.0, False, e, v)  # settling
-    assert not cur.decide(False, 0.189, 31.0, False, e, v)
-    assert cur.decide(False, -0.19, 31.0, False, e, v)
-    assert not cur.decide(False, 0.5, 31.0, True, e, v)  # committed: no new decline
-    assert cur.decide(True, 0.171, 40.0, True, e, v)  # hysteresis band: still declined
-    assert not cur.decide(True, 0.17, 40.0, False, e, v)
-    assert not cur.decide(False, 0.5, 40.0, False, Estimator(enabled=True, decline=False), v)
+    assert cur.decide(True, 0.1, 0.19, 80.0, False, False, e, v)  # c_r decides: held
+    assert not cur.decide(True, 0.19, 0.183, 80.0, False, False, e, v)  # resumed on c_r
+    assert cur.decide(True, 0.1, 0.1, 60.0, False, False, e, v)  # not before commit_time
+    assert not cur.decide(False, 0.3, 0.18, 80.0, False, False, e, v)  # re-decline on c_r
+    assert cur.decide(False, 0.1, 0.19, 80.0, False, False, e, v)
+    assert cur.decide(False, 0.17, math.nan, 60.0, False, True, e, v)  # the gate
+    assert not cur.decide(False, 0.17, math.nan, 60.0, False, False, e, v)  # outside it
+    assert not cur.decide(False, 0.17, math.nan, 80.0, False, True, e, v)  # settled
+    assert not cur.decide(False, 0.15, math.nan, 60.0, False, True, e, v)  # below 0.8
+    assert not cur.decide(False, 0.17, math.nan, 60.0, True, True, e, v)  # committed
+
+
+def test_decline_update_starts_the_resume_average_and_gates_before_the_circle():
+    """
+    A decline starts c_r from the deciding estimate, at least decline_ratio v_lim.
+
+    The gate's band is [switch_range + hold_margin, + hold_margin) = [35, 45) m. Broken
+    on purpose once: c_r started from c_f (0.17: the gate's run resumed at once), the
+    band's upper edge at r_hold (no gate at 40 m).
+    """
+    e = Estimator(enabled=True, resume_filter=120.0, commit_time=75.0, commit_ratio=0.8)
+    v = 0.2
+    t_l, t_r = fixes((0.0, 40.0, -math.pi / 2, 0.0, 0.0, 0.0), S)
+    new, left, hold, c_r = cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), -0.17, math.nan,
+                                              60.0, 40.0, t_l, t_r, 25.0, e, v)
+    assert (new, left) == (DECLINED, STAGE1) and c_r == -0.95 * v
+    assert hold == pytest.approx(cur.hold_point(t_l, t_r, 35.0), abs=1e-12)
+    assert cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), -0.17, math.nan, 60.0, 45.0,
+                              t_l, t_r, 25.0, e, v)[0] == STAGE1  # outside the band
+    assert cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), 0.25, 0.23, 90.0, 60.0, t_l, t_r,
+                              25.0, e, v)[3] == 0.23  # from c_r after a first decline
+    back = cur.decline_update(DECLINED, STAGE1, (1.0, 2.0), 0.1, 0.15, 90.0, 40.0, t_l, t_r,
+                              25.0, e, v)
+    assert back == (STAGE1, STAGE1, (1.0, 2.0), 0.15)
+
+
+def test_resume_filter_is_first_order_from_the_first_decline():
+    """
+    The resume's average: NaN until a decline, then first order, exact for a held input.
+
+    c_r over resume_filter: two steps of h/2 give one of h; resume_filter 0: c_r is c_f. Broken on
+    purpose once: `not math.isnan(c_r)` -> `math.isnan(c_r)` (never updated), Euler
+    (1 - exp -> h/T).
+    """
+    e = Estimator(enabled=True, resume_filter=120.0)
+    c_f, c_r = cur.resume_filtered(0.02, math.nan, 0.2, 6.0, e)
+    assert c_f == cur.decline_filtered(0.02, 0.2, 6.0, e) and math.isnan(c_r)
+    _, c_r = cur.resume_filtered(0.02, 0.19, 0.1, 6.0, e)
+    assert c_r == pytest.approx(0.19 - (1.0 - math.exp(-6.0 / 120.0)) * 0.09, abs=1e-15)
+    _, half = cur.resume_filtered(0.02, cur.resume_filtered(0.02, 0.19, 0.1, 3.0, e)[1], 0.1,
+                                  3.0, e)
+    assert half == pytest.approx(c_r, abs=1e-15)
+    legacy = Estimator(enabled=True)
+    assert cur.resume_filtered(0.02, math.nan, 0.2, 6.0, legacy) == (
+        cur.decline_filtered(0.02, 0.2, 6.0, legacy),) * 2
 
 
 def test_hold_point_and_fixes():
@@ -265,7 +341,7 @@ def test_hold_point_and_fixes():
     far = cur.hold_point(t_l, t_r, 5.0)
     assert far == pytest.approx(ps, abs=1e-9)
     cb = (0.3, -0.1)
-    vl, vr = cur.hold_fixes(t_l, t_r, p, cb)
+    vl, vr = cur.hold_fixes(t_l, t_r, p, cb, 0.0)
     # docking direction of the virtual station -S(1)(t_l' - t_r') is -c_b/|c_b|
     d = (vl[1] - vr[1], -(vl[0] - vr[0]))
     n = math.hypot(*cb)
@@ -276,6 +352,40 @@ def test_hold_point_and_fixes():
     ts = (0.5 * (t_l[0] + t_r[0]), 0.5 * (t_l[1] + t_r[1]))
     off = cur.to_body(p, b)
     assert mid == pytest.approx((ts[0] + off[0], ts[1] + off[1]), abs=1e-9)
+
+
+def test_hold_turns_towards_the_approach_within_the_sway_share():
+    """
+    With r > 0 the hold's docking direction turns from into the current towards d_0.
+
+    It stops where the sway part of the current is r (or at d_0 if that is below r),
+    never past d_0; r = 0 is into the current. Broken on purpose once: the turn's sign
+    (away from d_0: the sway share was the same, the angle to d_0 larger), the turn
+    not capped at d_0 (past it).
+    """
+    x = (3.0, 40.0, 0.7, 0.0, 0.0, 0.0)
+    t_l, t_r = fixes(x, ROT)
+    p = cur.hold_point(t_l, t_r, 35.0)
+    dx, dy = t_l[0] - t_r[0], t_l[1] - t_r[1]
+    L = math.hypot(dx, dy)
+    d0 = (dy / L, -dx / L)
+
+    def direction(cb, r):
+        vl, vr = cur.hold_fixes(t_l, t_r, p, cb, r)
+        return ((vl[1] - vr[1]) / L, -(vl[0] - vr[0]) / L)
+
+    def angle(a, b):
+        return math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1])
+    cb = (0.25 * d0[1] - 0.2 * d0[0], -0.25 * d0[0] - 0.2 * d0[1])  # 0.25 across, 0.2 along
+    n = math.hypot(*cb)
+    dc = (-cb[0] / n, -cb[1] / n)
+    assert direction(cb, 0.0) == pytest.approx(dc, abs=1e-12)
+    d = direction(cb, 0.15)
+    sway = abs(cb[0] * -d[1] + cb[1] * d[0])  # |c_b . S(1) d|
+    assert sway == pytest.approx(0.15, abs=1e-12)
+    assert abs(angle(d, d0)) < abs(angle(dc, d0))  # turned towards d_0
+    assert direction(cb, 0.3) == pytest.approx(d0, abs=1e-12)  # capped at d_0
+    assert direction(cb, 10.0) == pytest.approx(d0, abs=1e-12)
 
 
 def test_decline_filter_is_first_order_and_rate_free():

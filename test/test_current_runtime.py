@@ -160,8 +160,12 @@ def test_bad_estimator_parameters(bad):
                                   ('current.speed=0.3',),
                                   ('current.speed=0.1', 'current.rotation_rate=30'),
                                   ('current.speed=0.15', 'estimator.guard_standoff=1.0',
-                                   'estimator.guard_lateral=0', 'estimator.guard_band=0.005')],
-                         ids=['docks', 'declines', 'turning', 'guarded'])
+                                   'estimator.guard_lateral=0', 'estimator.guard_band=0.005'),
+                                  ('current.speed=0.2', 'current.direction_deg=30',
+                                   'estimator.resume_filter=120', 'estimator.commit_time=75',
+                                   'estimator.resume_ratio=0.92',
+                                   'estimator.hold_sway_ratio=0.7')],
+                         ids=['docks', 'declines', 'turning', 'guarded', 'gated'])
 def test_batch_kernel_matches_simulate(over):
     """
     The numba kernel runs the estimator, the laws and the decline as simulate() does.
@@ -172,7 +176,10 @@ def test_batch_kernel_matches_simulate(over):
     declining case failed). 'guarded': 73 % of the limit with the crossing guard from
     |l_y| = 0 to 5 mm, so that it acts (the logged l_xd above the profile's near the end;
     it holds 1 m off, not docked by t_max; broken once: guard_reference not called in
-    the loop, gap.max() was 0).
+    the loop, gap.max() was 0). 'gated': config/currents.yaml's decision (the resume's
+    average, the commit gate, the hold turned towards the approach) at 0.17 m/s
+    across, 0.1 along (84 % of the limit): declined at the commit gate (57 s), resumed,
+    in stage 2 at t_max.
     """
     from auv_docking.core.batch import simulate_batch
     s = load_scenario('anywhere.yaml', ('estimator.enabled=true', 'sim.t_max=400') + over)
@@ -194,6 +201,10 @@ def test_batch_kernel_matches_simulate(over):
     if r.docked:
         assert b['t_dock'][0] == pytest.approx(r.t_dock, abs=1e-9)
         assert math.isnan(b['t_decline'][0])
+    if 'estimator.commit_time=75' in over:  # declined at the gate, then resumed
+        declined = r.col('stage') == STAGE_CODE[Stage.DECLINED]
+        assert b['t_decline'][0] == r.col('t')[declined][0] < 75.0
+        assert b['t_switch'][0] == pytest.approx(r.t_switch, abs=1e-9)
     elif 'current.speed=0.3' in over:
         declined = r.col('stage') == STAGE_CODE[Stage.DECLINED]
         assert b['t_decline'][0] == r.col('t')[declined][0]
@@ -245,3 +256,36 @@ def test_crossing_guard_wired_in_loop_and_controller():
         cs = replace(cs, profile=Profile(20.0, 0.0, 100.0))
         _, terms = controller.law_current(Stage.STAGE2, m, 200.0, cs, s)
         assert terms.z6[0] == pytest.approx(l_x - want, abs=1e-12)
+
+
+def test_hold_heading_wired_in_loop_and_controller():
+    """
+    Both declined laws (core.loop and the onboard controller) turn the hold by the same rule.
+
+    Declined 40 m out, the estimate 0.3 m/s across the approach: with hold_sway_ratio
+    0.7 the loop's and the controller's commands are equal (one helper,
+    current.hold_fixes) and differ from those with the bow into the current (0). Broken
+    on purpose once: the loop's law with r = 0 (its yaw command stayed that of 0).
+    """
+    from dataclasses import replace
+    from auv_docking.core import loop
+    from auv_docking.core.usbl import Measurement, transponders_body
+    taus = {}
+    for ratio in (0.0, 0.7):
+        s = load_scenario('anywhere.yaml', CONTINUOUS + (f'estimator.hold_sway_ratio={ratio}',))
+        x = (5.0, 40.0, math.radians(-90.0), 0.2, 0.0, 0.0)
+        t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
+        m = Measurement(t_l, t_r, 0.2, 0.0, 0.0)
+        hold = cur.hold_point(t_l, t_r, 35.0)
+        X = loop.initial_state(x, s, None, loop.workspace(s)[0])
+        X[loop.CUR:loop.CUR + 4] = [0.2, 0.0, 0.3, 0.0]
+        p = (STAGE_CODE[Stage.DECLINED], 0.0, (0.0, 0.0, 1.0), None, hold)
+        tau_loop, _ = loop._law_current(X, 200.0, p, m, s, [0.0] * loop.NX)
+        cs = controller.initial_state(s, started=True)
+        cs = replace(cs, hold=hold, cur=cur.Memory(200.0, cur.Estimate(0.2, 0.0, 0.3, 0.0),
+                                                   (0.2, 0.0, 0.0, cur.bearing(t_l, t_r)),
+                                                   0.0, 0.3, 0.3))
+        tau_ctl, _ = controller.law_current(Stage.DECLINED, m, 200.0, cs, s)
+        assert tau_loop == pytest.approx(tau_ctl, abs=1e-9)
+        taus[ratio] = tau_loop
+    assert abs(taus[0.7][2] - taus[0.0][2]) > 10.0  # a different heading to hold

@@ -608,7 +608,10 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
     e, v = EST.estimator, 0.2
     t_l, t_r = fixes_at(35.0, 0.0)  # exactly 35 m ahead
     hold = cur.hold_point(t_l, t_r, 35.0)
-    up = cur.decline_update
+    nan = math.nan
+
+    def up(code, left, hold, c, t_run, rng, tl, tr, sw, e, v):  # before any decline
+        return cur.decline_update(code, left, hold, c, nan, t_run, rng, tl, tr, sw, e, v)[:3]
     assert up(sup.STAGE1, sup.STAGE1, None, 0.19, 31.0, 35.0, t_l, t_r, 25.0, e, v) == (
         sup.DECLINED, sup.STAGE1, hold)
     assert up(sup.HOMING, sup.HOMING, None, -0.19, 31.0, 35.0, t_l, t_r, 25.0, e, v)[:2] == (
@@ -624,10 +627,12 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
         sup.STAGE1
     # declined: held while |c| > 0.85 v_lim (even inside 35 m), back to what it left at it
     p = (3.0, -40.0)
-    assert up(sup.DECLINED, sup.HOMING, p, 0.171, 40.0, 10.0, t_l, t_r, 25.0, e, v) == (
-        sup.DECLINED, sup.HOMING, p)
-    assert up(sup.DECLINED, sup.HOMING, p, 0.17, 40.0, 10.0, t_l, t_r, 25.0, e, v) == (
-        sup.HOMING, sup.HOMING, p)
+
+    def held(c):  # resume_filter 0: c_r is c_f
+        return cur.decline_update(sup.DECLINED, sup.HOMING, p, c, c, 40.0, 10.0, t_l, t_r,
+                                  25.0, e, v)[:3]
+    assert held(0.171) == (sup.DECLINED, sup.HOMING, p)
+    assert held(0.17) == (sup.HOMING, sup.HOMING, p)
 
 
 def started_with_current(stage_from, c_x, t_start=0.0):
@@ -666,7 +671,7 @@ def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stag
     assert d.sup.stage == Stage.DECLINED and d.declined_from == stage_from
     assert d.sup.reason.startswith(cur.REASON) and d.hold == cur.hold_point(
         m.t_l, m.t_r, 35.0)
-    low = cs.cur._replace(est=cs.cur.est._replace(c_x=0.1), c_f=0.1)  # both 0.1 m/s
+    low = cs.cur._replace(est=cs.cur.est._replace(c_x=0.1), c_f=0.1, c_r=0.1)  # 0.1 m/s
     back = controller.decline_step(replace(d, cur=low), m,
                                    41.0, s)
     assert back.sup.stage == stage_from and back.sup.reason.startswith('resumed')
@@ -674,6 +679,33 @@ def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stag
     assert controller.decline_step(late, m, 40.0, s) == late  # settling: 10 s < 30 s
     s2 = replace(cs, sup=replace(cs.sup, stage=Stage.STAGE2))
     assert controller.decline_step(s2, m, 40.0, s) is s2
+
+
+def test_declin_step_gate_keeps_the_resume_average_and_says_why():
+    """
+    Check controller.decline_step() with the commit gate and the resume's average.
+
+    40 m out (the gate's band 35-45 m), 60 s of estimation (< commit_time 75 s), the
+    estimate 0.85 v_lim (>= commit_ratio 0.8, < decline_ratio): declined, the reason
+    says before the estimate settled, cur.c_r starts at 0.95 v_lim; at 70 s with c_r
+    low it stays declined (before commit_time), at 80 s it resumes. Fails on: c_r not
+    stored at the decline (NaN), the gate's reason for a plain decline.
+    """
+    from dataclasses import replace
+    from auv_docking.core import current as cur
+    s0 = EST.with_values({'estimator.resume_filter': 120.0, 'estimator.commit_time': 75.0,
+                          'estimator.resume_ratio': 0.92})
+    m = Measurement(*fixes_at(40.0, 0.0), 1.0, 0.0, 0.0)
+    v_lim = cur.authority_limit(s0.vehicle, s0.actuation)
+    cs, _ = started_with_current(Stage.STAGE1, 0.85 * v_lim)
+    d = controller.decline_step(cs, m, 60.0, s0)
+    assert d.sup.stage == Stage.DECLINED and 'before the estimate settled' in d.sup.reason
+    assert d.cur.c_r == pytest.approx(0.95 * v_lim, abs=1e-15)
+    low = replace(d, cur=d.cur._replace(c_f=0.1, c_r=0.1))
+    assert controller.decline_step(low, m, 70.0, s0).sup.stage == Stage.DECLINED
+    assert controller.decline_step(low, m, 80.0, s0).sup.stage == Stage.STAGE1
+    plain, _ = started_with_current(Stage.STAGE1, 0.96 * v_lim)
+    assert 'settled' not in controller.decline_step(plain, m, 60.0, s0).sup.reason
 
 
 def test_declin_authority_limit_of_a_linear_sway_damping():

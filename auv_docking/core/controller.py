@@ -7,6 +7,7 @@ offline continuous loop (core.loop) calls the same law functions inside RK4 inst
 """
 
 from dataclasses import dataclass, replace
+import math
 
 from . import actuation
 from . import approach
@@ -114,7 +115,8 @@ def law_current(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: 
                                  l_d, s.stage2, s.vehicle)
         return (terms.tau_u, terms.tau_v, terms.tau_w), terms
     if stage == Stage.DECLINED:
-        vl, vr = cur.hold_fixes(m.t_l, m.t_r, cs.hold, cb)
+        vl, vr = cur.hold_fixes(m.t_l, m.t_r, cs.hold, cb, s.estimator.hold_sway_ratio
+                                * cur.authority_limit(s.vehicle, s.actuation))
         terms = cur.stage2_law_c(vl, vr, m.u, m.v, m.w, cb, cs.psi_hat_v, cs.psi_hat_w,
                                  ZERO3, s.stage2, s.vehicle)
         return (terms.tau_u, terms.tau_v, terms.tau_w), None
@@ -133,7 +135,7 @@ def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario)
     o = cs.cur
     if o is None:
         est, t0 = cur.Estimate(*cur.initial(m.u, m.v)), t
-        c_f = est.c_x
+        c_f, c_r = est.c_x, math.nan  # c_r: none before the first decline
     else:
         h, t0 = t - o.t, o.t_start
         if 0.0 <= h <= s.safety.velocity_timeout:
@@ -141,8 +143,8 @@ def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario)
                                          s.vehicle, s.estimator))
         else:
             est = o.est._replace(u_hat=m.u, v_hat=m.v)
-        c_f = cur.decline_filtered(o.c_f, est.c_x, h, s.estimator)
-    return replace(cs, cur=cur.Memory(t, est, (m.u, m.v, m.w, b), t0, c_f))
+        c_f, c_r = cur.resume_filtered(o.c_f, o.c_r, est.c_x, h, s.estimator)
+    return replace(cs, cur=cur.Memory(t, est, (m.u, m.v, m.w, b), t0, c_f, c_r))
 
 
 def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
@@ -150,21 +152,28 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     stage = cs.sup.stage
     if stage not in (Stage.HOMING, Stage.STAGE1, Stage.DECLINED):
         return cs
-    c_x = cs.cur.c_f  # the low-passed cross-track estimate (current.decline_filtered)
+    c_x, c_r = cs.cur.c_f, cs.cur.c_r  # low-passed cross-track (current.resume_filtered)
+    e = s.estimator
     v_lim = cur.authority_limit(s.vehicle, s.actuation)
     code = sup.STAGE_CODE[stage]
     left = sup.STAGE_CODE[cs.declined_from] if cs.declined_from is not None else code
-    new, left, hold = cur.decline_update(
-        code, left, cs.hold, c_x, t - cs.cur.t_start, range_to_dock(m.t_l, m.t_r), m.t_l, m.t_r,
-        s.supervisor.switch_range, s.estimator, v_lim)
+    new, left, hold, c_r2 = cur.decline_update(
+        code, left, cs.hold, c_x, c_r, t - cs.cur.t_start, range_to_dock(m.t_l, m.t_r),
+        m.t_l, m.t_r, s.supervisor.switch_range, e, v_lim)
     if new == code:
         return cs
+    c = c_x if math.isnan(c_r) else c_r  # the estimate that decided (current.decide)
     if new == sup.DECLINED:
-        why = (f'{cur.REASON}: cross-track current {abs(c_x):.3f} m/s >= '
-               f'{s.estimator.decline_ratio} x authority limit {v_lim:.3f} m/s')
-        return replace(cs, sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold)
-    why = (f'resumed: cross-track current {abs(c_x):.3f} m/s <= '
-           f'{s.estimator.resume_ratio} x authority limit {v_lim:.3f} m/s')
+        ratio, until = e.decline_ratio, ''
+        if abs(c) < e.decline_ratio * v_lim:  # the commit gate
+            c, ratio = c_x, e.commit_ratio
+            until = f' before the estimate settled ({e.commit_time} s)'
+        why = (f'{cur.REASON}: cross-track current {abs(c):.3f} m/s >= '
+               f'{ratio} x authority limit {v_lim:.3f} m/s{until}')
+        return replace(cs, sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold,
+                       cur=cs.cur._replace(c_r=c_r2))
+    why = (f'resumed: cross-track current {abs(c):.3f} m/s <= '
+           f'{e.resume_ratio} x authority limit {v_lim:.3f} m/s')
     return replace(cs, sup=sup.resume(cs.sup, cs.declined_from, t, why))
 
 

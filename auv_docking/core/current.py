@@ -50,7 +50,11 @@ declines (stage 'declined', reason current_exceeds_authority) when the estimated
 cross-track current exceeds decline_ratio v_lim, holds a point at least switch_range +
 hold_margin from the dock with its bow into the current (the stage-2 law on a virtual
 station there, surge against the current), and resumes the stage it left once the
-estimate falls below resume_ratio v_lim (hysteresis). Within switch_range +
+estimate falls below resume_ratio v_lim (hysteresis; with estimator.resume_filter every
+decision after the first decline is on a slower average, `resume_filtered`; with
+commit_time a vehicle about to commit on an unsettled estimate declines from
+commit_ratio; with hold_sway_ratio the hold turns towards the approach heading:
+docs/currents.md). Within switch_range +
 hold_margin of the dock there is no new decline (committed: stage 1 could not stop
 outside the switch circle; homing passes beside the station and decides once out).
 
@@ -142,6 +146,7 @@ class Memory(NamedTuple):
     seen: tuple  # (u, v [m/s], w [rad/s], b [rad]) measured at t: step's m0 next time
     t_start: float  # [s] when it started (no decline decision before settle_time)
     c_f: float  # [m/s] the decline's low-passed c_x (decline_filtered)
+    c_r: float = math.nan  # [m/s] the resume's average (resume_filtered), NaN: none yet
 
 
 @jitable
@@ -335,47 +340,87 @@ def guard_reference(l_d, l0: float, t_l, t_r, u: float, v: float, e):
 
 
 @jitable
-def decide(declined: bool, cross: float, t_run: float, committed: bool, e,
-           v_lim: float) -> bool:
+def resume_filtered(c_f: float, c_r: float, cross: float, h: float, e):
     """
-    Return whether the approach is declined after seeing the cross-track estimate.
+    Return (c_f, c_r): the decline's low-pass after h [s], and the resume's average.
 
-    cross [m/s]: station-frame x component of the estimate; t_run [s]: how long the
-    estimator has run (no decision before estimator.settle_time). Declines at
-    |cross| >= decline_ratio v_lim, resumes at |cross| <= resume_ratio v_lim.
-    committed: the vehicle is within switch_range + hold_margin (homing or stage 1):
-    no new decline there (it could not stop outside the switch circle; homing passes
-    beside the station and decides once out again).
+    c_f: `decline_filtered` of the cross-track estimate `cross`. c_r: NaN until the
+    first decline; from there (`decline_update` starts it from at least decline_ratio
+    v_lim) a slower first-order low-pass of `cross` over estimator.resume_filter, exact
+    for an input held over h as c_f, on which every later decision is taken: a resume
+    needs that long of estimates below the limit, and a decline after a resume needs
+    them above it (the hysteresis on one statistic). With resume_filter 0 it is c_f
+    itself (every decision on the decline's low-pass). Why (docs/currents.md): the
+    estimate's slow errors (the station observer's bearing error of ~2 deg, for tens of
+    seconds, times the along-track current; the weakly observed surge axis while held
+    bow into the current) pass the 15 s low-pass: runs beyond the limit resumed on it,
+    and runs below it declined again and again.
     """
-    if not e.decline or t_run < e.settle_time:
-        return declined
-    if not declined:
-        if committed:
-            return False
-        return abs(cross) >= e.decline_ratio * v_lim
-    return abs(cross) > e.resume_ratio * v_lim
+    c_f = decline_filtered(c_f, cross, h, e)
+    if e.resume_filter == 0.0:
+        return c_f, c_f
+    if not math.isnan(c_r):
+        c_r += (1.0 - math.exp(-max(h, 0.0) / e.resume_filter)) * (cross - c_r)
+    return c_f, c_r
 
 
 @jitable
-def decline_update(code: int, left: int, hold, cross: float, t_run: float, rng: float,
-                   t_l, t_r, switch_range: float, e, v_lim: float):
+def decide(declined: bool, c_f: float, c_r: float, t_run: float, committed: bool,
+           gate: bool, e, v_lim: float) -> bool:
     """
-    Return (stage code, the code a decline left, hold point) after the decline decision.
+    Return whether the approach is declined after seeing the cross-track estimate.
 
-    code: homing, stage 1 or declined (supervisor codes); cross [m/s]: the estimate's
-    cross-track component; rng [m]: the measured range of the fixes t_l, t_r. Committed
-    within switch_range + hold_margin (`decide`); on a decline the hold point is taken
-    there (`hold_point`); a resume returns to the stage the decline left. The one home
-    of the decision for the discrete controller and the continuous loop.
+    c_f, c_r [m/s]: the decline's and the resume's low-passed cross-track estimate
+    (`resume_filtered`): the decision is on c_f until the first decline, on c_r (the
+    slower) after it; t_run [s]: how long the estimator has run (no decision before
+    estimator.settle_time). Declines at |c| >= decline_ratio v_lim, resumes at |c| <=
+    resume_ratio v_lim, not before commit_time. committed: the vehicle is within
+    switch_range + hold_margin (homing or stage 1): no new decline there (it could not
+    stop outside the switch circle; homing passes beside the station and decides once
+    out again). gate: it is about to commit (within hold_margin outside that circle):
+    before commit_time it declines there from |c_f| >= commit_ratio v_lim (the estimate
+    has not settled: a current beyond the limit could still read below it).
+    """
+    if not e.decline or t_run < e.settle_time:
+        return declined
+    c = c_f if math.isnan(c_r) else c_r
+    if not declined:
+        if committed:
+            return False
+        if gate and t_run < e.commit_time and abs(c_f) >= e.commit_ratio * v_lim:
+            return True
+        return abs(c) >= e.decline_ratio * v_lim
+    if t_run < e.commit_time:
+        return True
+    return abs(c) > e.resume_ratio * v_lim
+
+
+@jitable
+def decline_update(code: int, left: int, hold, c_f: float, c_r: float, t_run: float,
+                   rng: float, t_l, t_r, switch_range: float, e, v_lim: float):
+    """
+    Return (stage code, the code a decline left, hold point, c_r) after the decision.
+
+    code: homing, stage 1 or declined (supervisor codes); c_f, c_r [m/s]: the decline's
+    and the resume's low-passed cross-track estimate (`resume_filtered`); rng [m]: the
+    measured range of the fixes t_l, t_r. Committed within switch_range + hold_margin,
+    the commit gate within hold_margin outside that (`decide`); on a decline the hold
+    point is taken there (`hold_point`) and c_r starts from the estimate that decided,
+    at least decline_ratio v_lim (returned); a resume returns to the stage the decline
+    left. The one home of the decision for the discrete controller and the continuous
+    loop.
     """
     was = code == DECLINED
     r_hold = switch_range + e.hold_margin
-    now = decide(was, cross, t_run, not was and rng < r_hold, e, v_lim)
+    now = decide(was, c_f, c_r, t_run, not was and rng < r_hold,
+                 rng < r_hold + e.hold_margin, e, v_lim)
     if now and not was:
-        return DECLINED, code, hold_point(t_l, t_r, r_hold)
+        c = c_f if math.isnan(c_r) else c_r
+        k = max(abs(c), e.decline_ratio * v_lim)
+        return DECLINED, code, hold_point(t_l, t_r, r_hold), k if c >= 0.0 else -k
     if was and not now:
-        return left, left, hold
-    return code, left, hold
+        return left, left, hold, c_r
+    return code, left, hold, c_r
 
 
 @jitable
@@ -398,12 +443,18 @@ def hold_point(t_l, t_r, r_min: float):
 
 
 @jitable
-def hold_fixes(t_l, t_r, p_s, cb):
+def hold_fixes(t_l, t_r, p_s, cb, r: float):
     """
     Return the fixes (t_l', t_r') [m] of a virtual station at the hold point p_s.
 
-    Its docking direction is into the current -c_b/|c_b| (the real one if |c_b| is
-    below 1 mm/s), so the stage-2 law on it holds p_s with the bow into the current.
+    Its docking direction d is into the current, d_c = -c_b/|c_b| (the real one if
+    |c_b| is below 1 mm/s), turned towards the real docking direction d_0 (the
+    approach's heading) as far as the sway part of the current, |c_b| sin(angle from
+    d_c), stays within r [m/s] (estimator.hold_sway_ratio x the authority limit; r = 0:
+    d_c itself). So the stage-2 law on it holds p_s with the bow near the approach's
+    heading: the cross-track current lies mostly on the sway axis, where the estimator
+    observes it well (bow into a current beyond the limit put it on the weakly observed
+    surge axis, and the resume decided on a biased estimate: docs/currents.md).
     """
     dx, dy = t_l[0] - t_r[0], t_l[1] - t_r[1]
     L = math.hypot(dx, dy)
@@ -414,6 +465,14 @@ def hold_fixes(t_l, t_r, p_s, cb):
     if n < 1e-3:
         ex, ey = dx / L, dy / L
     else:
-        ex, ey = cb[1] / n, -cb[0] / n  # e' = S(1) d, d = -c_b/|c_b|
+        cx, cy = -cb[0] / n, -cb[1] / n  # d_c
+        if r > 0.0:
+            d0x, d0y = dy / L, -dx / L  # the real docking direction -S(1)(t_l - t_r)/L
+            delta = math.atan2(cx * d0y - cy * d0x, cx * d0x + cy * d0y)  # d_c to d_0
+            a = math.asin(min(1.0, r / n))
+            rot = min(a, abs(delta)) if delta >= 0.0 else -min(a, abs(delta))
+            c, s = math.cos(rot), math.sin(rot)
+            cx, cy = c * cx - s * cy, s * cx + c * cy
+        ex, ey = -cy, cx  # e' = S(1) d
     h = 0.5 * L
     return (px + h * ex, py + h * ey), (px - h * ex, py - h * ey)

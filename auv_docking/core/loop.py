@@ -34,8 +34,8 @@ import math
 
 from .actuation import applied, filter_rate
 from .approach import homing_law, l_bar_rates, virtual_fixes
-from .current import (authority_limit, bearing, current_at, decline_filtered, decline_update,
-                      guard_reference, hold_fixes, rates as current_rates, stage1_law_c,
+from .current import (authority_limit, bearing, current_at, decline_update, guard_reference,
+                      hold_fixes, rates as current_rates, resume_filtered, stage1_law_c,
                       stage2_law_c, to_body)
 from .jit import buffer, is_choice, is_enabled, jitable, specialise
 from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
@@ -180,7 +180,8 @@ def _law_current(X, t: float, p, m, s, out):
         out[PSI_W], out[PSI_W + 1] = b.psi_hat_w_dot
         z = (NAN, NAN, NAN, NAN, NAN, b.z6[0], b.z6[1], b.z7, b.z8[0], b.z8[1], b.z9, l_d[0])
     elif stage == DECLINED:  # hold the hold point, bow into the current (no adaptation)
-        vl, vr = hold_fixes(m.t_l, m.t_r, hold, cb)
+        vl, vr = hold_fixes(m.t_l, m.t_r, hold, cb, s.estimator.hold_sway_ratio
+                            * authority_limit(s.vehicle, s.actuation))
         pv, pw = psi_hat(X)
         b = stage2_law_c(vl, vr, u, v, m.w, cb, pv, pw, (0.0, 0.0, 0.0), s.stage2, s.vehicle)
         tau_cmd = (b.tau_u, b.tau_v, b.tau_w)
@@ -279,16 +280,17 @@ def initial_state(x0, s, nz, X):
 
 @jitable(inline='always')
 def decline_check(X, t: float, stage: int, left: int, hold, nz, s, v_lim: float,
-                  c_f: float):
+                  c_f: float, c_r: float):
     """
-    Return (stage, the stage a decline left, hold point) on a step bound (estimator on).
+    Return (stage, the stage a decline left, hold point, c_r) on a step bound (estimator on).
 
-    c_f [m/s]: the low-passed cross-track estimate (current.decline_filtered).
+    c_f, c_r [m/s]: the decline's and the resume's low-passed cross-track estimate
+    (current.resume_filtered).
     """
     if stage != HOMING and stage != STAGE1 and stage != DECLINED:
-        return stage, left, hold
+        return stage, left, hold, c_r
     m = sense(X, s, nz, t)[0]
-    return decline_update(stage, left, hold, c_f, t, range_to_dock(m.t_l, m.t_r),
+    return decline_update(stage, left, hold, c_f, c_r, t, range_to_dock(m.t_l, m.t_r),
                           m.t_l, m.t_r, s.supervisor.switch_range, s.estimator, v_lim)
 
 
@@ -311,7 +313,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     t_hand, t_switch, t_dock = NAN, NAN, NAN
     est, v_lim = is_enabled(s.estimator), authority_limit(s.vehicle, s.actuation)
     left, hold, t_decl, r_decl = stage, (0.0, 0.0), NAN, NAN
-    c_f, t_f = 0.0, 0.0  # the decline's low-passed cross-track estimate, its time
+    c_f, c_r, t_f = 0.0, NAN, 0.0  # the decline's, the resume's low-pass (NaN: none yet)
     dock = dock_position(s.station)
     t, tau_last = 0.0, (0.0, 0.0, 0.0)
     have_prev, Xp, tp, hp, pp = False, X, 0.0, 0.0, (stage, side, prof, nz0, hold)
@@ -324,8 +326,10 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     while True:
         nz = noise_sample(table, t, rate)
         if est:  # decline / resume on step bounds (core.current)
-            c_f, t_f = decline_filtered(c_f, X[CUR + 2], t - t_f, s.estimator), t
-            stage, left, hold = decline_check(X, t, stage, left, hold, nz, s, v_lim, c_f)
+            c_f, c_r = resume_filtered(c_f, c_r, X[CUR + 2], t - t_f, s.estimator)
+            t_f = t
+            stage, left, hold, c_r = decline_check(X, t, stage, left, hold, nz, s, v_lim,
+                                                   c_f, c_r)
             if stage == DECLINED:
                 if math.isnan(t_decl):
                     t_decl = t

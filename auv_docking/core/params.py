@@ -189,6 +189,21 @@ class Estimator:
     decline_filter: float = nonneg(15.0, 's', 'time constant of the low-pass of the '
                                    'cross-track estimate the decline decides on (0 = as '
                                    'estimated)', hi=3600.0)
+    resume_filter: float = nonneg(0.0, 's', 'time constant of the slower low-pass the '
+                                  'resume decides on, from at least decline_ratio at the '
+                                  'decline (0 = the decline_filter low-pass; '
+                                  'config/currents.yaml: 120)', hi=3600.0)
+    commit_time: float = nonneg(0.0, 's', 'before the estimate has run this long, a vehicle '
+                                'about to commit (within hold_margin outside switch_range '
+                                '+ hold_margin) declines from commit_ratio, and none '
+                                'resumes (0 = off; config/currents.yaml: 75)', hi=3600.0)
+    commit_ratio: float = param(0.8, '', 'the commit gate declines from this fraction of '
+                                'the authority limit (<= decline_ratio)', lo=0.0, hi=10.0)
+    hold_sway_ratio: float = param(0.0, '', 'declined: the hold turns from bow into the '
+                                   'current towards the approach heading while the sway '
+                                   'part stays within this fraction of the authority limit '
+                                   '(0 = bow into the current; config/currents.yaml: 0.7)',
+                                   lo=0.0, hi=1.0)
     guard_lateral: float = nonneg(0.15, 'm', 'stage 2: |l_y| from which the crossing guard '
                                   'holds l_xd off the baseline (ours)', hi=100.0)
     guard_band: float = positive(0.15, 'm', 'stage 2: |l_y| band over which the guard rises '
@@ -469,6 +484,10 @@ def check_scenario(s: Scenario) -> None:
         raise ParameterError(
             f'estimator.resume_ratio = {s.estimator.resume_ratio} must be below '
             f'estimator.decline_ratio = {s.estimator.decline_ratio} (hysteresis)')
+    if s.estimator.commit_ratio > s.estimator.decline_ratio:
+        raise ParameterError(
+            f'estimator.commit_ratio = {s.estimator.commit_ratio} must not exceed '
+            f'estimator.decline_ratio = {s.estimator.decline_ratio} (a stricter gate)')
     if s.sim.control_rate_hz * s.sim.dt > 1.0 + 1e-9:
         raise ParameterError(
             f'sim.control_rate_hz = {s.sim.control_rate_hz} is faster than 1/sim.dt')
