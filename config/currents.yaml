@@ -86,11 +86,15 @@
       current_gain: 1.5     # [1/s] adaptation gain of the current estimate
       decline: true         # decline when the cross-track current exceeds the authority
       decline_ratio: 0.95   # [-] of the authority limit
-      resume_ratio: 0.85    # [-] hysteresis
+      resume_ratio: 0.92    # [-] hysteresis, on the resume's slower low-pass
       settle_time: 30.0     # [s] no decision before the estimate has run this long
       hold_margin: 10.0     # [m] declined: hold >= switch_range + this; stage 1 committed inside
       filter_velocity: true # laws use the estimator's over-ground velocity, not the raw DVL
       decline_filter: 15.0  # [s] low-pass of the cross-track estimate the decline decides on
-      guard_lateral: 0.15   # [m] stage 2 crossing guard: from this |l_y| ...
-      guard_band: 0.15      # [m] ... over this band ...
-      guard_standoff: 1.0   # [m] ... l_xd is held up to this far off the baseline
+      resume_filter: 120.0  # [s] slower low-pass the resume decides on (from >= decline_ratio)
+      commit_time: 75.0     # [s] before this, about to commit: decline from commit_ratio
+      commit_ratio: 0.8     # [-] of the authority limit (the commit gate)
+      hold_sway_ratio: 0.7  # [-] declined: bow turned towards the approach, sway part <= this x limit
+      guard_lateral: 0.1    # [m] stage 2 crossing guard: from this |l_y| ...
+      guard_band: 0.1       # [m] ... over this band ...
+      guard_standoff: 1.5   # [m] ... l_xd is held up to this far off the baseline

@@ -9,8 +9,9 @@ The issue's figures: the envelope (config/currents.yaml: anywhere mode, Section 
 noise, the estimator, 60-150 m ring, t_max 600 s) over 11 speeds x 16 directions x
 --runs 200 starts (35,200 runs: `docking_montecarlo --current-speeds`, the same
 `tools.envelope.run_envelope`); --start-runs 1000 starts in a 0.15 m/s cross current;
-the rotating 0.1 m/s tide; realistic.yaml with a 0.15 m/s current from 16 directions
-(ZOH engine: slow). Each target is printed MET / MISSED with its figure.
+the rotating 0.1 m/s tide; realistic.yaml with currents.yaml's estimator section
+and a 0.15 m/s current from 16 directions (ZOH engine: slow). Each target is printed
+MET / MISSED with its figure.
 
 Speed: a same-run baseline, anywhere_noisy.yaml (no current, estimator off), run in
 slices interleaved with the envelope's cells so that load hits both sides alike;
@@ -19,6 +20,7 @@ CPU time (this process, all threads) next to wall time, and the load average. Th
 """
 
 import argparse
+from dataclasses import fields
 import math
 import os
 from pathlib import Path
@@ -140,8 +142,9 @@ def campaigns(a, s):
         one(s.with_values({'current.speed': 0.1, 'current.rotation_rate': 6.0}),
             a.tide_runs, 'rotating tide 0.1 m/s, 6 deg/min', 0.99)
     if a.realistic_runs:
-        r_s = load_scenario('realistic.yaml', ['estimator.enabled=true',  # + currents.yaml's
-                                               'estimator.guard_standoff=1.0'])  # guard
+        r_s = load_scenario('realistic.yaml', [  # + currents.yaml's estimator section
+            f'estimator.{f.name}={str(getattr(s.estimator, f.name)).lower()}'
+            for f in fields(s.estimator)])
         tot = ok = xr = 0
         with Clock() as c:
             for k in range(16):
