@@ -80,6 +80,27 @@ def test_estimator_flag_is_compiled_in():
     assert (loop.state_size(s_on), loop.state_size(s_off)) == (loop.NX, loop.CUR)
 
 
+def test_compiled_hypot_is_the_libm_call_declared_pure():
+    """
+    Check compiled math.hypot: libm's hypot (the same floats), one call for two alike.
+
+    jit registers it pure and speculatable, so LLVM may reuse a call with the same
+    arguments and hoist one of constants out of the kernel's loop (even from under a
+    branch). Broken on purpose once (jit's lowering not registered: numba's own, which
+    may write errno): the declaration had neither.
+    """
+    import re
+    from numba import njit
+    import auv_docking.core.jit  # noqa: F401 (registers the lowering)
+    twice = njit(lambda x, y: math.hypot(x, y) + math.hypot(x, y))
+    for x, y in ((3.0, 4.0), (1e-310, 2.5e-308), (0.1, 0.7), (1e300, 1e300), (-2.0, math.inf)):
+        assert twice(x, y) == math.hypot(x, y) + math.hypot(x, y)
+    ir = next(iter(twice.inspect_llvm().values()))
+    group = re.search(r'^declare double @hypot\(double, double\)[^#\n]*#(\d+)', ir, re.M)[1]
+    attrs = re.search(rf'^attributes #{group} = {{(.*)}}', ir, re.M)[1].split()
+    assert 'speculatable' in attrs and 'memory(none)' in attrs
+
+
 def test_kernel_folds_a_steady_current_only():
     """
     Check batch.kernel_scenario gives a steady current as its (x, y) at speed 0.

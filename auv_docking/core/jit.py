@@ -16,11 +16,19 @@ constant there: numba compiles a kernel for each value from the one source, and 
 drops the code of the other value (the estimator off costs nothing in a campaign
 without it; core.loop). `specialise` goes further for a function with a version per
 value: only the chosen one is typed and compiled.
+
+Compiled, math.hypot of two floats is the libm `hypot` declared pure and speculatable
+(`_hypot_pure`; numba declares atan2 pure too): the same function on the same
+arguments, so the same floats, but LLVM may now reuse a call with the same arguments
+and move one of constants (usbl.baseline in every `sense`) out of the loop. numba's
+own declaration lets hypot write errno, which no compiled code reads, so every call
+was made (uprobe counts of a 900 s estimator-on run: 16 a step before, 10 after).
 """
 
 from collections import namedtuple
 from dataclasses import fields, is_dataclass
 import inspect
+import math
 
 try:  # numba is needed for the batch simulator only
     from numba.extending import register_jitable
@@ -98,6 +106,22 @@ if HAVE_NUMBA:
     @overload(buffer)
     def _buffer_compiled(n):
         return lambda n: np.zeros(n)
+
+    from numba.core import cgutils
+    from numba.core.imputils import lower_builtin
+
+    @lower_builtin(math.hypot, types.float64, types.float64)
+    def _hypot_pure(context, builder, sig, args):
+        # more specific than numba's (types.Float, types.Float), so it is the one used;
+        # the call is the same libm function on the same arguments (module docstring)
+        d = context.get_value_type(types.float64)
+        fn = cgutils.get_or_insert_function(builder.module, cgutils.ir.FunctionType(d, (d, d)),
+                                            'hypot')
+        fn.attributes.add('readnone')
+        fn.attributes.add('nounwind')
+        for name in ('speculatable', 'willreturn'):  # (llvmlite's list of names lacks
+            set.add(fn.attributes, name)            # them; LLVM's IR has them)
+        return builder.call(fn, args)
 
     @overload(is_choice)
     def _is_choice_compiled(value, literal):

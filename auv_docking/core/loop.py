@@ -100,8 +100,21 @@ def deriv(X, t: float, p, s, out):
     held over the step. The terms are z1, z2, z3, z4, z6, z7, z8, z9, l_xd (12 numbers,
     NaN where the stage has none).
     """
+    return deriv_sensed(X, t, p, s, out, sense(X, s, p[3], t))
+
+
+@jitable(inline='always')
+def deriv_sensed(X, t: float, p, s, out, sensed):
+    """
+    Do `deriv` with sensed = sense(X, s, p[3], t) already made (run: once per step).
+
+    The plant state goes to `dynamics` as read before out is written: compiled, out
+    might be X for all LLVM knows, so a psi read after it would make cos and sin of psi
+    again instead of reusing measure's (the same floats).
+    """
     stage, side, prof, nz, hold = p
-    m, m_raw = sense(X, s, nz, t)
+    m, m_raw = sensed
+    x = (X[0], X[1], X[2], X[3], X[4], X[5])  # the plant state, read before out is written
     for i in range(len(out)):
         out[i] = 0.0
     if observer_on(s.usbl):
@@ -112,7 +125,7 @@ def deriv(X, t: float, p, s, out):
     y = (X[FILTER], X[FILTER + 1], X[FILTER + 2])
     tau = applied(tau_cmd, y, filtering, s.actuation)
     out[0], out[1], out[2], out[3], out[4], out[5] = dynamics(
-        X, tau, s.vehicle, current_at(s.current, t))
+        x, tau, s.vehicle, current_at(s.current, t))
     if filtering:
         out[FILTER], out[FILTER + 1], out[FILTER + 2] = filter_rate(tau_cmd, y, s.actuation)
     if is_enabled(s.estimator):  # the estimator sees the raw DVL and the applied wrench
@@ -279,19 +292,19 @@ def initial_state(x0, s, nz, X):
 
 
 @jitable(inline='always')
-def decline_check(X, t: float, stage: int, left: int, hold, nz, s, v_lim: float,
+def decline_check(t: float, stage: int, left: int, hold, m, r_m: float, s, v_lim: float,
                   c_f: float, c_r: float):
     """
     Return (stage, the stage a decline left, hold point, c_r) on a step bound (estimator on).
 
+    m: what the laws see at t (`sense`), r_m [m] its range to the dock (range_to_dock);
     c_f, c_r [m/s]: the decline's and the resume's low-passed cross-track estimate
     (current.resume_filtered).
     """
     if stage != HOMING and stage != STAGE1 and stage != DECLINED:
         return stage, left, hold, c_r
-    m = sense(X, s, nz, t)[0]
-    return decline_update(stage, left, hold, c_f, c_r, t, range_to_dock(m.t_l, m.t_r),
-                          m.t_l, m.t_r, s.supervisor.switch_range, s.estimator, v_lim)
+    return decline_update(stage, left, hold, c_f, c_r, t, r_m, m.t_l, m.t_r,
+                          s.supervisor.switch_range, s.estimator, v_lim)
 
 
 @jitable
@@ -325,10 +338,13 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     k1p = kbuf[1]
     while True:
         nz = noise_sample(table, t, rate)
+        sensed = sense(X, s, nz, t)  # once a step: the decline, homing and deriv's k1
         if est:  # decline / resume on step bounds (core.current)
             c_f, c_r = resume_filtered(c_f, c_r, X[CUR + 2], t - t_f, s.estimator)
             t_f = t
-            stage, left, hold, c_r = decline_check(X, t, stage, left, hold, nz, s, v_lim,
+            m = sensed[0]  # (its range, made here on every step, is range_of's below)
+            stage, left, hold, c_r = decline_check(t, stage, left, hold, m,
+                                                   range_to_dock(m.t_l, m.t_r), s, v_lim,
                                                    c_f, c_r)
             if stage == DECLINED:
                 if math.isnan(t_decl):
@@ -337,7 +353,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
                 if not r_d >= r_decl:  # also when r_decl is still NaN
                     r_decl = r_d
         if stage == HOMING:
-            m = sense(X, s, nz, t)[0]
+            m = sensed[0]
             settling = t < s.approach.side_settle
             side, due = homing_step(side, settling, m.t_l, m.t_r, X[L_X_BAR], X[L_Y_BAR],
                                     s.approach)
@@ -345,7 +361,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
                 stage, t_hand = STAGE1, t
         p = (stage, side, prof, nz, hold)
         k1 = kbuf[nb]  # kbuf[1 - nb] holds k1p
-        tau_cmd, tau, m, z = deriv(X, t, p, s, k1)
+        tau_cmd, tau, m, z = deriv_sensed(X, t, p, s, k1, sensed)
         rng = range_of(X, m, s)
         thr = threshold(stage, s.supervisor)
         if have_prev and rng <= thr and (stage == STAGE1 or stage == STAGE2):
