@@ -8,11 +8,13 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
 
 from auv_docking import cluster
 from auv_docking.config import load_scenario
+from auv_docking.core import batch, campaign
 from auv_docking.core.campaign import (campaign_tasks, run_campaign, run_campaigns, run_task,
                                        summarize)
 from auv_docking.records import load_records, save_records
@@ -77,6 +79,61 @@ def test_sweep_is_one_task_list(scenario, reference):
     assert seen == [{0, 1}]
     _same(reference, a)
     _same(run_campaign(other, 6, 1, RING, chunk=6), b)
+
+
+def test_in_process_threads_give_the_runs_of_one_thread(scenario, reference):
+    """in_process(2), the runs of several tasks queued on two threads, gives the same runs."""
+    c = run_campaigns([(scenario, RUNS, SEED, RING)], 5, campaign.in_process(2))[0]
+    _same(reference, c)
+
+
+def _fake_kernel(monkeypatch, on_run):
+    """Make batch.run_batch call on_run(x0 of the run) and write a finite record."""
+    def fake(x0s, tables, s, rec_every, traj, events, final, ws, no_log):
+        on_run(x0s[0])
+        final[:] = x0s
+    monkeypatch.setattr(batch, 'run_batch', fake)
+
+
+def test_in_process_runs_the_next_task_beside_a_long_run(scenario, monkeypatch):
+    """
+    A task's last run still running, the other thread takes the next task's runs.
+
+    The last run of task 0 waits until a run of task 1 has started (30 s at most).
+    Broken on purpose once (in_process as before: the tasks one after the other, each on
+    its own two threads): task 1 could not start, and the wait ran out.
+    """
+    t0, t1 = campaign_tasks(scenario, 10, SEED, RING, 5)
+    started = threading.Event()
+    waited = []
+
+    def on_run(x0):
+        if any(np.array_equal(x0, x) for x in t1.x0):
+            started.set()
+        elif np.array_equal(x0, t0.x0[-1]):
+            waited.append(started.wait(30.0))
+    _fake_kernel(monkeypatch, on_run)
+    firsts = [r['first'] for r in campaign.in_process(2)([t0, t1])]
+    assert firsts == [0, 5] and waited == [True]
+
+
+def test_in_process_ctrl_c_starts_no_queued_run(scenario, monkeypatch):
+    """
+    Ctrl-C after the first task: CampaignInterrupted with its runs, the threads gone.
+
+    Broken on purpose once (run_campaigns not closing the executor's generator): the
+    pool's threads were still alive, waiting for the queued runs.
+    """
+    n = []
+    _fake_kernel(monkeypatch, lambda x0: n.append(1))
+
+    def progress(done):
+        raise KeyboardInterrupt
+    with pytest.raises(campaign.CampaignInterrupted) as e:
+        run_campaigns([(scenario, 40, SEED, RING)], 5, campaign.in_process(2), progress)
+    assert [d.outcome.size if d else 0 for d in e.value.done] == [5]
+    assert len(n) <= 5 * (1 + campaign.AHEAD) < 40
+    assert not [th for th in threading.enumerate() if th.name.startswith('campaign-run')]
 
 
 def _hold_first_task(token, task):

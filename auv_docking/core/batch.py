@@ -10,8 +10,8 @@ cold cache here, cached after. Arrays in the hot loop are few (the noise row and
 estimates go as tuples): each use of an array updates its reference count, and that
 was ~40 % of the kernel's time. Numpy error model: a division by zero gives inf, which
 ends the run as a fault, rather than raising. Runs are spread over threads that release
-the GIL, one at a time to whichever is free. Parameters come in as `kernel_scenario(s)`
-(`jit.as_tuple`). Tests check it against `simulate` run by run.
+the GIL, one at a time to whichever is free (`start_batch`). Parameters come in as
+`kernel_scenario(s)` (`jit.as_tuple`). Tests check it against `simulate` run by run.
 
 Per run it also counts crossings of the transponder baseline t_l-t_r (a vehicle that
 passes between the transponders would hit the station) and records the position
@@ -84,6 +84,22 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     supervisor.STAGE_CODE), 'final' (N x 6 plant state at the stop or t_max) and 'traj'
     (N x n x 2 positions every rec_every steps, NaN after the end).
     """
+    threads = max(1, min(workers, len(x0s)))
+    if threads == 1:
+        return start_batch(s, x0s, seeds, rec_every)()
+    with ThreadPoolExecutor(threads) as pool:
+        return start_batch(s, x0s, seeds, rec_every, pool.submit)()
+
+
+def start_batch(s, x0s, seeds, rec_every: int = 100, submit=None):
+    """
+    Start `simulate_batch`'s runs; return finish(), which waits for them and gives its dict.
+
+    submit(fn, arg) (an executor's submit): each run goes to it on its own, so whichever
+    thread is free takes the next run, of this batch or of one submitted after it (long
+    and short runs balance; core.campaign.in_process). Without submit the runs are
+    simulated here, one after the other, before start_batch returns.
+    """
     x0s = np.ascontiguousarray(x0s, dtype=float)
     n = x0s.shape[0]
     n_rec = int(math.ceil(s.sim.t_max / s.sim.dt / rec_every)) + 2
@@ -92,20 +108,24 @@ def simulate_batch(s, x0s, seeds, rec_every: int = 100, workers: int = 1) -> dic
     final = np.full((n, 6), np.nan)
     tables = noise_tables(s.noise, s.sim.t_max, seeds)
     st = kernel_scenario(s)
-    threads = max(1, min(workers, n))
 
     def work(sl):
         ws, no_log = np.zeros((loop.WS, loop.state_size(s))), np.empty((0, len(loop.COLS)))
         run_batch(x0s[sl], tables[sl], st, rec_every, traj[sl], events[sl], final[sl], ws,
                   no_log)
-    if threads == 1:
+    if submit is None:
         work(slice(0, n))
-    else:  # one run at a time to whichever thread is free: long and short runs balance
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(work, [slice(i, i + 1) for i in range(n)]))
-    out = {name: events[:, i] for i, name in enumerate(EVENTS)}
-    out.update(final=final, traj=traj)
-    return out
+        futures = []
+    else:
+        futures = [submit(work, slice(i, i + 1)) for i in range(n)]
+
+    def finish() -> dict:
+        for f in futures:
+            f.result()
+        out = {name: events[:, i] for i, name in enumerate(EVENTS)}
+        out.update(final=final, traj=traj)
+        return out
+    return finish
 
 
 def kernel_scenario(s):

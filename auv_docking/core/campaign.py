@@ -6,6 +6,8 @@ position, with uniform heading and the scenario's initial body velocities. Each 
 gets its own noise seed. Everything is deterministic given the campaign seed.
 """
 
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 import math
 import signal
@@ -13,7 +15,7 @@ import signal
 import numpy as np
 
 from . import supervisor as sup
-from .batch import simulate_batch
+from .batch import simulate_batch, start_batch
 from .batch_py import needs_python_engine, simulate_runs
 from .params import Scenario
 from .simulate import final_errors
@@ -116,7 +118,12 @@ def run_task(task: Task, threads: int = 1) -> dict:
     """
     s = task.scenario
     engine = simulate_runs if needs_python_engine(s) else simulate_batch
-    res = engine(s, task.x0, task.seeds, task.rec_every, threads)
+    return task_result(task, engine(s, task.x0, task.seeds, task.rec_every, threads))
+
+
+def task_result(task: Task, res: dict) -> dict:
+    """Return `run_task`'s result of a task from its engine's output res."""
+    s = task.scenario
     traj = res.pop('traj')
     out = classify(res)
     err = [final_errors(f, s) if np.all(np.isfinite(f)) else
@@ -128,9 +135,44 @@ def run_task(task: Task, threads: int = 1) -> dict:
             'traj': {task.first + i: traj[i] for i in sorted(keep)}}
 
 
+AHEAD = 2  # tasks whose runs are queued behind the one in_process waits for
+
+
 def in_process(threads: int = 1):
-    """Return the default executor: the tasks one after the other, threads each."""
-    return lambda tasks: (run_task(t, threads) for t in tasks)
+    """
+    Return the default executor: the tasks in this process, on `threads` threads.
+
+    The kernel's runs go one at a time to whichever thread is free, across tasks: the
+    runs of the next AHEAD tasks are queued while the oldest task's last runs finish,
+    so that a long run (a declined one holds to t_max) at the end of a task does not
+    leave the other threads idle, and a task's records are put together on the calling
+    thread while the threads run on. Results come in task order. A task of the ZOH
+    engine (batch_py) runs on its own, with `threads` worker processes.
+    """
+    if threads <= 1:
+        return lambda tasks: (run_task(t) for t in tasks)
+    return lambda tasks: _pipelined(tasks, threads)
+
+
+def _pipelined(tasks, threads: int):
+    """Yield run_task's result of each task, its runs on a pool of threads (in_process)."""
+    pool = ThreadPoolExecutor(threads, thread_name_prefix='campaign-run')
+    pending = deque()  # finish() of the tasks started, oldest first
+    try:
+        for t in tasks:
+            if needs_python_engine(t.scenario):
+                while pending:
+                    yield pending.popleft()()
+                yield run_task(t, threads)
+                continue
+            finish = start_batch(t.scenario, t.x0, t.seeds, t.rec_every, pool.submit)
+            pending.append(lambda t=t, finish=finish: task_result(t, finish()))
+            while len(pending) > AHEAD:
+                yield pending.popleft()()
+        while pending:
+            yield pending.popleft()()
+    finally:  # also on Ctrl-C or when the caller stops early: no queued run starts
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_campaigns(specs, chunk: int, executor=None, progress=None,
@@ -147,13 +189,16 @@ def run_campaigns(specs, chunk: int, executor=None, progress=None,
              for t in campaign_tasks(s, runs, seed, ring, chunk, rec_every, c)]
     parts = [{} for _ in specs]
     n_done = 0
+    results = (executor or in_process())(tasks)
     try:
-        for r in (executor or in_process())(tasks):
+        for r in results:
             parts[r['campaign']][r['first']] = r
             n_done += r['records']['outcome'].size
             if progress is not None:
                 progress(n_done)
     except KeyboardInterrupt as e:  # interrupt.Interrupted (SIGINT, SIGTERM) too
+        if hasattr(results, 'close'):  # a generator: its queued runs do not start
+            results.close()
         done = [[t for t in tasks if t.campaign == c and t.first in parts[c]]
                 for c in range(len(specs))]
         raise CampaignInterrupted([assemble(d, parts[c], partial=True) if d else None
