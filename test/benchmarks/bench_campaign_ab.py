@@ -8,6 +8,11 @@ To compare with a commit:
 
     git archive COMMIT | (mkdir -p /tmp/base && tar -x -C /tmp/base)
     nice -n 10 python test/benchmarks/bench_campaign_ab.py --other /tmp/base [--runs 300]
+
+With --current-speeds A:B:N (and --current-directions K) the timed campaign is a current
+envelope (`tools.envelope`: one campaign of --runs starts per cell, all cells as one
+task list, chunk --chunk), as docking_montecarlo --current-speeds runs it; use it with
+--config currents.yaml. CPU per RK4 step counts the loop's steps (t_end / dt).
 """
 
 import argparse
@@ -22,19 +27,28 @@ CHILD = """
 import json, sys, time
 sys.path.insert(0, {tree!r})
 from auv_docking.config import load_scenario
-from auv_docking.core.campaign import run_campaign
+from auv_docking.core.campaign import in_process, run_campaign, run_campaigns
+from auv_docking.tools import envelope as env
 s = load_scenario({config!r})
 run_campaign(s, 2, 0, (60.0, 150.0), workers={workers})
+if {speeds!r}:
+    specs = [(env.cell_scenario(s, v, d), {runs}, 1, (60.0, 150.0))
+             for v, d in env.cells(env.parse_speeds({speeds!r}), {directions})]
+else:
+    specs = [(s, {runs}, 1, (60.0, 150.0))]
 w, c = time.perf_counter(), time.process_time()
-r = run_campaign(s, {runs}, 1, (60.0, 150.0), workers={workers})
+rs = run_campaigns(specs, {chunk} or max(8 * {workers}, 16), in_process({workers}))
 print(json.dumps({{'wall': time.perf_counter() - w, 'cpu': time.process_time() - c,
-                  't_end': float(r.results['t_end'].sum()), 'dt': s.sim.dt}}))
+                  't_end': float(sum(r.results['t_end'].sum() for r in rs)),
+                  'runs': sum(r.outcome.size for r in rs), 'dt': s.sim.dt}}))
 """
 
 
 def measure(tree, a) -> dict:
     """Run one timed campaign of tree in a fresh process; return its figures."""
-    code = CHILD.format(tree=str(tree), config=a.config, workers=a.workers, runs=a.runs)
+    code = CHILD.format(tree=str(tree), config=a.config, workers=a.workers, runs=a.runs,
+                        speeds=a.current_speeds, directions=a.current_directions,
+                        chunk=a.chunk)
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -48,6 +62,10 @@ def main():
     p.add_argument('--runs', type=int, default=300)
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--repeat', type=int, default=4)
+    p.add_argument('--chunk', type=int, default=0, help='runs per task (0: 8 x workers, >= 16)')
+    p.add_argument('--current-speeds', default='', metavar='A:B:N',
+                   help='time a current envelope of these speeds (tools.envelope)')
+    p.add_argument('--current-directions', type=int, default=16)
     a = p.parse_args()
     res = {'this': [], 'other': []}
     for rep in range(a.repeat):
@@ -55,8 +73,9 @@ def main():
             r = measure(HERE if name == 'this' else Path(a.other).resolve(), a)
             res[name].append(r)
             ns = r['cpu'] / (r['t_end'] / r['dt']) * 1e9  # CPU per RK4 step of the loop
-            print(f'{name:5s} {a.runs} runs: wall {r["wall"]:7.2f} s  cpu {r["cpu"]:7.2f} s  '
-                  f'({ns:.0f} ns CPU per step; load {os.getloadavg()[0]:.1f})', flush=True)
+            print(f'{name:5s} {r["runs"]} runs: wall {r["wall"]:7.2f} s  cpu {r["cpu"]:7.2f} s  '
+                  f'({ns:.0f} ns CPU per step, {r["cpu"] / r["wall"]:.2f} cores busy; '
+                  f'load {os.getloadavg()[0]:.1f})', flush=True)
     assert res['this'][0]['t_end'] == res['other'][0]['t_end'], 'not the same campaign'
     for key in ('wall', 'cpu'):
         t = sorted(r[key] for r in res['this'])
