@@ -152,7 +152,7 @@ def spin(executor, node, stop: StopRequest):
     The executor spins until a future that a steady-clock timer of node completes, every
     STOP_POLL_S, once a stop is requested (a signal's Python handler runs in the next
     callback, that timer's at the latest) or the context is shut down. So a stop is seen
-    within 0.1 s, and spinning costs nothing per callback: the loop of `spin_once(0.1)`
+    within 0.1 s, and the spin adds nothing per callback: the loop of `spin_once(0.1)`
     this replaced cost 6-9 us a callback with the EventsExecutor (its Python loop and
     checks), and the SingleThreadedExecutor made a timeout timer at every wait.
     The EventsExecutor is given a finite timeout (SPIN_SLICE_S): in this rclpy build its
