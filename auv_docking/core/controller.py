@@ -162,7 +162,7 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
         m.t_l, m.t_r, s.supervisor.switch_range, e, v_lim)
     if new == code:
         return cs
-    c = c_x if math.isnan(c_r) else c_r  # the estimate that decided (current.decide)
+    c = cur.deciding(c_x, c_r)  # the estimate that decided (current.decide)
     if new == sup.DECLINED:
         ratio, until = e.decline_ratio, ''
         if abs(c) < e.decline_ratio * v_lim:  # the commit gate

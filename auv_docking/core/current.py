@@ -365,6 +365,12 @@ def resume_filtered(c_f: float, c_r: float, cross: float, h: float, e):
 
 
 @jitable
+def deciding(c_f: float, c_r: float) -> float:
+    """Return the low-passed estimate a decision is on: c_f until the first decline, then c_r."""
+    return c_f if math.isnan(c_r) else c_r
+
+
+@jitable
 def decide(declined: bool, c_f: float, c_r: float, t_run: float, committed: bool,
            gate: bool, e, v_lim: float) -> bool:
     """
@@ -383,7 +389,7 @@ def decide(declined: bool, c_f: float, c_r: float, t_run: float, committed: bool
     """
     if not e.decline or t_run < e.settle_time:
         return declined
-    c = c_f if math.isnan(c_r) else c_r
+    c = deciding(c_f, c_r)
     if not declined:
         if committed:
             return False
@@ -415,7 +421,7 @@ def decline_update(code: int, left: int, hold, c_f: float, c_r: float, t_run: fl
     now = decide(was, c_f, c_r, t_run, not was and rng < r_hold,
                  rng < r_hold + e.hold_margin, e, v_lim)
     if now and not was:
-        c = c_f if math.isnan(c_r) else c_r
+        c = deciding(c_f, c_r)
         k = max(abs(c), e.decline_ratio * v_lim)
         return DECLINED, code, hold_point(t_l, t_r, r_hold), k if c >= 0.0 else -k
     if was and not now:
