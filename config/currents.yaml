@@ -92,7 +92,8 @@
       filter_velocity: true # laws use the estimator's over-ground velocity, not the raw DVL
       decline_filter: 15.0  # [s] low-pass of the cross-track estimate the decline decides on
       resume_filter: 120.0  # [s] slower low-pass the resume decides on (from >= decline_ratio)
-      commit_time: 75.0     # [s] before this, about to commit: decline from commit_ratio
+      commit_time: 120.0    # [s] before this, about to commit: decline from commit_ratio
+      hold_time: 120.0      # [s] declined: hold at least this long before a resume
       commit_ratio: 0.8     # [-] of the authority limit (the commit gate)
       hold_sway_ratio: 0.7  # [-] declined: bow turned towards the approach, sway part <= this x limit
       guard_lateral: 0.1    # [m] stage 2 crossing guard: from this |l_y| ...

@@ -19,6 +19,8 @@ from auv_docking.core.vehicle import dynamics, psi_v_true, psi_w_true
 import numpy as np
 import pytest
 
+INF = math.inf  # t_held of a vehicle declined long ago (or never)
+
 S = Scenario().with_values({'stage1.V_d': 1.6438})
 VEH, E = S.vehicle, S.estimator
 # A station turned by 30 deg, so that station and world frames differ.
@@ -248,15 +250,15 @@ def test_decide_hysteresis():
     v, nan = 0.2, math.nan
 
     def dec(declined, c, t_run, committed, gate=False):
-        return cur.decide(declined, c, nan, t_run, committed, gate, e, v)
+        return cur.decide(declined, c, nan, t_run, INF, committed, gate, e, v)
     assert not dec(False, 0.5, 10.0, False)  # settling
     assert not dec(False, 0.189, 31.0, False)
     assert dec(False, -0.19, 31.0, False)
     assert not dec(False, 0.5, 31.0, True)  # committed: no new decline
     assert not dec(False, 0.18, 31.0, False, gate=True)  # commit_time 0: no gate
-    assert cur.decide(True, 0.171, 0.171, 40.0, True, False, e, v)  # hysteresis band
-    assert not cur.decide(True, 0.17, 0.17, 40.0, False, False, e, v)
-    assert not cur.decide(False, 0.5, nan, 40.0, False, False,
+    assert cur.decide(True, 0.171, 0.171, 40.0, INF, True, False, e, v)  # hysteresis band
+    assert not cur.decide(True, 0.17, 0.17, 40.0, INF, False, False, e, v)
+    assert not cur.decide(False, 0.5, nan, 40.0, INF, False, False,
                           Estimator(enabled=True, decline=False), v)
 
 
@@ -273,16 +275,41 @@ def test_decide_on_the_resume_average_and_the_commit_gate():
     e = Estimator(enabled=True, resume_filter=120.0, commit_time=75.0, commit_ratio=0.8,
                   resume_ratio=0.92)
     v = 0.2
-    assert cur.decide(True, 0.1, 0.19, 80.0, False, False, e, v)  # c_r decides: held
-    assert not cur.decide(True, 0.19, 0.183, 80.0, False, False, e, v)  # resumed on c_r
-    assert cur.decide(True, 0.1, 0.1, 60.0, False, False, e, v)  # not before commit_time
-    assert not cur.decide(False, 0.3, 0.18, 80.0, False, False, e, v)  # re-decline on c_r
-    assert cur.decide(False, 0.1, 0.19, 80.0, False, False, e, v)
-    assert cur.decide(False, 0.17, math.nan, 60.0, False, True, e, v)  # the gate
-    assert not cur.decide(False, 0.17, math.nan, 60.0, False, False, e, v)  # outside it
-    assert not cur.decide(False, 0.17, math.nan, 80.0, False, True, e, v)  # settled
-    assert not cur.decide(False, 0.15, math.nan, 60.0, False, True, e, v)  # below 0.8
-    assert not cur.decide(False, 0.17, math.nan, 60.0, True, True, e, v)  # committed
+    assert cur.decide(True, 0.1, 0.19, 80.0, INF, False, False, e, v)  # c_r decides: held
+    assert not cur.decide(True, 0.19, 0.183, 80.0, INF, False, False, e, v)  # resumed on c_r
+    assert cur.decide(True, 0.1, 0.1, 60.0, INF, False, False, e, v)  # not before commit_time
+    assert not cur.decide(False, 0.3, 0.18, 80.0, INF, False, False, e, v)  # re-decline on c_r
+    assert cur.decide(False, 0.1, 0.19, 80.0, INF, False, False, e, v)
+    assert cur.decide(False, 0.17, math.nan, 60.0, INF, False, True, e, v)  # the gate
+    assert not cur.decide(False, 0.17, math.nan, 60.0, INF, False, False, e, v)  # outside it
+    assert not cur.decide(False, 0.17, math.nan, 80.0, INF, False, True, e, v)  # settled
+    assert not cur.decide(False, 0.15, math.nan, 60.0, INF, False, True, e, v)  # below 0.8
+    assert not cur.decide(False, 0.17, math.nan, 60.0, INF, True, True, e, v)  # committed
+
+
+def test_no_resume_before_hold_time():
+    """
+    A declined vehicle holds at least estimator.hold_time from its latest decline.
+
+    Broken on purpose once each: the rule left out (resumed after 60 s of hold), `<`
+    -> `<=` (held at exactly 120 s), the rule applied before a decline (a vehicle never
+    declined kept from declining: t_held is not read then).
+    """
+    e = Estimator(enabled=True, resume_filter=120.0, commit_time=75.0, commit_ratio=0.8,
+                  resume_ratio=0.92, hold_time=120.0)
+    v = 0.2
+    assert cur.decide(True, 0.1, 0.1, 200.0, 60.0, False, False, e, v)  # held: 60 s < 120
+    assert cur.decide(True, 0.1, 0.1, 200.0, 119.9, False, False, e, v)
+    assert not cur.decide(True, 0.1, 0.1, 200.0, 120.0, False, False, e, v)  # resumes
+    assert cur.decide(True, 0.19, 0.19, 200.0, 500.0, False, False, e, v)  # c_r still high
+    assert cur.decide(False, 0.3, math.nan, 200.0, 0.0, False, False, e, v)  # declines
+    t_l, t_r = fixes((0.0, 60.0, -math.pi / 2, 0.0, 0.0, 0.0), S)
+    held = cur.decline_update(DECLINED, STAGE1, (1.0, 2.0), 0.1, 0.1, 200.0, 60.0, 60.0,
+                              t_l, t_r, 25.0, e, v)
+    assert held == (DECLINED, STAGE1, (1.0, 2.0), 0.1)
+    back = cur.decline_update(DECLINED, STAGE1, (1.0, 2.0), 0.1, 0.1, 200.0, 121.0, 60.0,
+                              t_l, t_r, 25.0, e, v)
+    assert back[:2] == (STAGE1, STAGE1)
 
 
 def test_decline_update_starts_the_resume_average_and_gates_before_the_circle():
@@ -297,15 +324,15 @@ def test_decline_update_starts_the_resume_average_and_gates_before_the_circle():
     v = 0.2
     t_l, t_r = fixes((0.0, 40.0, -math.pi / 2, 0.0, 0.0, 0.0), S)
     new, left, hold, c_r = cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), -0.17, math.nan,
-                                              60.0, 40.0, t_l, t_r, 25.0, e, v)
+                                              60.0, INF, 40.0, t_l, t_r, 25.0, e, v)
     assert (new, left) == (DECLINED, STAGE1) and c_r == -0.95 * v
     assert hold == pytest.approx(cur.hold_point(t_l, t_r, 35.0), abs=1e-12)
-    assert cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), -0.17, math.nan, 60.0, 45.0,
-                              t_l, t_r, 25.0, e, v)[0] == STAGE1  # outside the band
-    assert cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), 0.25, 0.23, 90.0, 60.0, t_l, t_r,
-                              25.0, e, v)[3] == 0.23  # from c_r after a first decline
-    back = cur.decline_update(DECLINED, STAGE1, (1.0, 2.0), 0.1, 0.15, 90.0, 40.0, t_l, t_r,
-                              25.0, e, v)
+    assert cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), -0.17, math.nan, 60.0, INF,
+                              45.0, t_l, t_r, 25.0, e, v)[0] == STAGE1  # outside the band
+    assert cur.decline_update(STAGE1, STAGE1, (0.0, 0.0), 0.25, 0.23, 90.0, INF, 60.0, t_l,
+                              t_r, 25.0, e, v)[3] == 0.23  # from c_r after a first decline
+    back = cur.decline_update(DECLINED, STAGE1, (1.0, 2.0), 0.1, 0.15, 90.0, INF, 40.0, t_l,
+                              t_r, 25.0, e, v)
     assert back == (STAGE1, STAGE1, (1.0, 2.0), 0.15)
 
 

@@ -90,6 +90,38 @@ def test_decline_then_resume_on_turning_current(mode):
     assert crossings(r.log, s) == 0
 
 
+@pytest.mark.parametrize('mode', [ZOH, CONTINUOUS], ids=['zoh', 'continuous'])
+def test_hold_time_delays_the_resume(mode):
+    """
+    estimator.hold_time: no resume before the vehicle has held that long.
+
+    The turning current above declines at 30 s and, without hold_time, resumes at
+    284.6 s (254.6 s held, measured); with hold_time 300 s it resumes at the first
+    decision from 330 s (a control period in ZOH, an RK4 step in the loop), and the
+    compiled kernel agrees. Broken on purpose once each: the rule left out of decide
+    (resumed at 284.6 s), the loop's latest-decline time never set (t_held = t: resumed
+    at 300 s), the controller's t_declined not stored.
+    """
+    from auv_docking.core.batch import simulate_batch
+    s = load_scenario('anywhere.yaml', mode + (
+        'current.speed=0.3', 'current.direction_deg=0', 'current.rotation_rate=12',
+        'estimator.hold_time=300', 'sim.t_max=340'))
+    r = simulate(s)
+    t, st = r.col('t'), r.col('stage')
+    dec = np.nonzero(st == STAGE_CODE[Stage.DECLINED])[0]
+    t_decl, t_back = t[dec[0]], t[dec[-1] + 1]
+    assert t_decl == pytest.approx(30.0, abs=1e-6)
+    step = 1.0 / s.sim.control_rate_hz if not s.sim.continuous else s.sim.dt
+    assert 300.0 <= t_back - t_decl <= 300.0 + step + 1e-6
+    assert st[dec[-1] + 1] == STAGE_CODE[Stage.HOMING]
+    if s.sim.continuous:
+        i = s.initial
+        x0 = np.array([[i.x, i.y, math.radians(i.yaw_deg), i.u, i.v, i.w]])
+        b = simulate_batch(s, x0, [0])
+        assert b['stage'][0] == STAGE_CODE[r.final_stage] == STAGE_CODE[Stage.HOMING]
+        assert np.allclose(b['final'][0], r.log[-1, 1:7], rtol=0, atol=1e-9)
+
+
 class Trap:
     """Stands for current.*: any attribute read raises."""
 

@@ -611,7 +611,8 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
     nan = math.nan
 
     def up(code, left, hold, c, t_run, rng, tl, tr, sw, e, v):  # before any decline
-        return cur.decline_update(code, left, hold, c, nan, t_run, rng, tl, tr, sw, e, v)[:3]
+        return cur.decline_update(code, left, hold, c, nan, t_run, 0.0, rng, tl, tr, sw, e,
+                                  v)[:3]
     assert up(sup.STAGE1, sup.STAGE1, None, 0.19, 31.0, 35.0, t_l, t_r, 25.0, e, v) == (
         sup.DECLINED, sup.STAGE1, hold)
     assert up(sup.HOMING, sup.HOMING, None, -0.19, 31.0, 35.0, t_l, t_r, 25.0, e, v)[:2] == (
@@ -629,8 +630,8 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
     p = (3.0, -40.0)
 
     def held(c):  # resume_filter 0: c_r is c_f
-        return cur.decline_update(sup.DECLINED, sup.HOMING, p, c, c, 40.0, 10.0, t_l, t_r,
-                                  25.0, e, v)[:3]
+        return cur.decline_update(sup.DECLINED, sup.HOMING, p, c, c, 40.0, 10.0, 10.0, t_l,
+                                  t_r, 25.0, e, v)[:3]
     assert held(0.171) == (sup.DECLINED, sup.HOMING, p)
     assert held(0.17) == (sup.HOMING, sup.HOMING, p)
 
@@ -706,6 +707,38 @@ def test_declin_step_gate_keeps_the_resume_average_and_says_why():
     assert controller.decline_step(low, m, 80.0, s0).sup.stage == Stage.STAGE1
     plain, _ = started_with_current(Stage.STAGE1, 0.96 * v_lim)
     assert 'settled' not in controller.decline_step(plain, m, 60.0, s0).sup.reason
+
+
+def test_declin_step_holds_hold_time_from_the_latest_decline():
+    """
+    Check controller.decline_step() with estimator.hold_time 120 s.
+
+    Declined at 200 s (the estimator running since 0 s, past commit_time): with the
+    resume's average low at once, it stays declined at 260 s and 319 s and resumes at
+    321 s; declined again at 400 s, the hold counts from there (held at 450 s). Fails
+    on: t_declined not stored at the decline (resumed at 260 s), the first decline's
+    time kept (resumed at 450 s).
+    """
+    from dataclasses import replace
+    from auv_docking.core import current as cur
+    s0 = EST.with_values({'estimator.resume_filter': 120.0, 'estimator.hold_time': 120.0,
+                          'estimator.resume_ratio': 0.92})
+    m = Measurement(*fixes_at(50.0, 0.0), 1.0, 0.0, 0.0)
+    v_lim = cur.authority_limit(s0.vehicle, s0.actuation)
+    cs, _ = started_with_current(Stage.STAGE1, 0.96 * v_lim)
+    d = controller.decline_step(cs, m, 200.0, s0)
+    assert d.sup.stage == Stage.DECLINED and d.t_declined == 200.0
+    low = replace(d, cur=d.cur._replace(c_f=0.1, c_r=0.1))
+    for t in (260.0, 319.0):
+        assert controller.decline_step(low, m, t, s0).sup.stage == Stage.DECLINED
+    back = controller.decline_step(low, m, 321.0, s0)
+    assert back.sup.stage == Stage.STAGE1
+    high = replace(back, cur=back.cur._replace(c_f=0.3, c_r=0.3))
+    again = controller.decline_step(high, m, 400.0, s0)
+    assert again.sup.stage == Stage.DECLINED and again.t_declined == 400.0
+    low2 = replace(again, cur=again.cur._replace(c_f=0.1, c_r=0.1))
+    assert controller.decline_step(low2, m, 450.0, s0).sup.stage == Stage.DECLINED
+    assert controller.decline_step(low2, m, 521.0, s0).sup.stage == Stage.STAGE1
 
 
 def test_declin_authority_limit_of_a_linear_sway_damping():

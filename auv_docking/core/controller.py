@@ -41,6 +41,7 @@ class ControllerState:
     cur: 'cur.Memory | None' = None  # current estimator, None until its first step
     declined_from: Stage | None = None  # the stage a decline left (resumed after)
     hold: tuple | None = None  # [m] declined: hold point, station frame
+    t_declined: float = 0.0  # [s] the latest decline (estimator.hold_time counts from it)
 
 
 def current_estimate(cs: ControllerState) -> tuple:
@@ -158,8 +159,8 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     code = sup.STAGE_CODE[stage]
     left = sup.STAGE_CODE[cs.declined_from] if cs.declined_from is not None else code
     new, left, hold, c_r2 = cur.decline_update(
-        code, left, cs.hold, c_x, c_r, t - cs.cur.t_start, range_to_dock(m.t_l, m.t_r),
-        m.t_l, m.t_r, s.supervisor.switch_range, e, v_lim)
+        code, left, cs.hold, c_x, c_r, t - cs.cur.t_start, t - cs.t_declined,
+        range_to_dock(m.t_l, m.t_r), m.t_l, m.t_r, s.supervisor.switch_range, e, v_lim)
     if new == code:
         return cs
     c = cur.deciding(c_x, c_r)  # the estimate that decided (current.decide)
@@ -171,7 +172,7 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
         why = (f'{cur.REASON}: cross-track current {abs(c):.3f} m/s >= '
                f'{ratio} x authority limit {v_lim:.3f} m/s{until}')
         return replace(cs, sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold,
-                       cur=cs.cur._replace(c_r=c_r2))
+                       cur=cs.cur._replace(c_r=c_r2), t_declined=t)
     why = (f'resumed: cross-track current {abs(c):.3f} m/s <= '
            f'{e.resume_ratio} x authority limit {v_lim:.3f} m/s')
     return replace(cs, sup=sup.resume(cs.sup, cs.declined_from, t, why))

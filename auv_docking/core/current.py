@@ -371,16 +371,19 @@ def deciding(c_f: float, c_r: float) -> float:
 
 
 @jitable
-def decide(declined: bool, c_f: float, c_r: float, t_run: float, committed: bool,
-           gate: bool, e, v_lim: float) -> bool:
+def decide(declined: bool, c_f: float, c_r: float, t_run: float, t_held: float,
+           committed: bool, gate: bool, e, v_lim: float) -> bool:
     """
     Return whether the approach is declined after seeing the cross-track estimate.
 
     c_f, c_r [m/s]: the decline's and the resume's low-passed cross-track estimate
     (`resume_filtered`): the decision is on c_f until the first decline, on c_r (the
     slower) after it; t_run [s]: how long the estimator has run (no decision before
-    estimator.settle_time). Declines at |c| >= decline_ratio v_lim, resumes at |c| <=
-    resume_ratio v_lim, not before commit_time. committed: the vehicle is within
+    estimator.settle_time); t_held [s]: how long the vehicle has been declined (read
+    only when declined). Declines at |c| >= decline_ratio v_lim, resumes at |c| <=
+    resume_ratio v_lim, not before commit_time nor before it has held hold_time (the
+    hold's first minute, stopping and turning, biases the estimate low: a run beyond
+    the limit resumed on it, docs/currents.md). committed: the vehicle is within
     switch_range + hold_margin (homing or stage 1): no new decline there (it could not
     stop outside the switch circle; homing passes beside the station and decides once
     out again). gate: it is about to commit (within hold_margin outside that circle):
@@ -396,20 +399,22 @@ def decide(declined: bool, c_f: float, c_r: float, t_run: float, committed: bool
         if gate and t_run < e.commit_time and abs(c_f) >= e.commit_ratio * v_lim:
             return True
         return abs(c) >= e.decline_ratio * v_lim
-    if t_run < e.commit_time:
+    if t_run < e.commit_time or t_held < e.hold_time:
         return True
     return abs(c) > e.resume_ratio * v_lim
 
 
 @jitable
 def decline_update(code: int, left: int, hold, c_f: float, c_r: float, t_run: float,
-                   rng: float, t_l, t_r, switch_range: float, e, v_lim: float):
+                   t_held: float, rng: float, t_l, t_r, switch_range: float, e,
+                   v_lim: float):
     """
     Return (stage code, the code a decline left, hold point, c_r) after the decision.
 
     code: homing, stage 1 or declined (supervisor codes); c_f, c_r [m/s]: the decline's
-    and the resume's low-passed cross-track estimate (`resume_filtered`); rng [m]: the
-    measured range of the fixes t_l, t_r. Committed within switch_range + hold_margin,
+    and the resume's low-passed cross-track estimate (`resume_filtered`); t_run, t_held
+    [s]: how long the estimator has run and the vehicle has been declined (`decide`);
+    rng [m]: the measured range of the fixes t_l, t_r. Committed within switch_range + hold_margin,
     the commit gate within hold_margin outside that (`decide`); on a decline the hold
     point is taken there (`hold_point`) and c_r starts from the estimate that decided,
     at least decline_ratio v_lim (returned); a resume returns to the stage the decline
@@ -418,7 +423,7 @@ def decline_update(code: int, left: int, hold, c_f: float, c_r: float, t_run: fl
     """
     was = code == DECLINED
     r_hold = switch_range + e.hold_margin
-    now = decide(was, c_f, c_r, t_run, not was and rng < r_hold,
+    now = decide(was, c_f, c_r, t_run, t_held, not was and rng < r_hold,
                  rng < r_hold + e.hold_margin, e, v_lim)
     if now and not was:
         c = deciding(c_f, c_r)

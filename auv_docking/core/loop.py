@@ -293,17 +293,17 @@ def initial_state(x0, s, nz, X):
 
 @jitable(inline='always')
 def decline_check(t: float, stage: int, left: int, hold, m, r_m: float, s, v_lim: float,
-                  c_f: float, c_r: float):
+                  c_f: float, c_r: float, t_held: float):
     """
     Return (stage, the stage a decline left, hold point, c_r) on a step bound (estimator on).
 
     m: what the laws see at t (`sense`), r_m [m] its range to the dock (range_to_dock);
     c_f, c_r [m/s]: the decline's and the resume's low-passed cross-track estimate
-    (current.resume_filtered).
+    (current.resume_filtered); t_held [s]: how long the vehicle has been declined.
     """
     if stage != HOMING and stage != STAGE1 and stage != DECLINED:
         return stage, left, hold, c_r
-    return decline_update(stage, left, hold, c_f, c_r, t, r_m, m.t_l, m.t_r,
+    return decline_update(stage, left, hold, c_f, c_r, t, t_held, r_m, m.t_l, m.t_r,
                           s.supervisor.switch_range, s.estimator, v_lim)
 
 
@@ -325,7 +325,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     side, prof = 0.0, (0.0, 0.0, 1.0)
     t_hand, t_switch, t_dock = NAN, NAN, NAN
     est, v_lim = is_enabled(s.estimator), authority_limit(s.vehicle, s.actuation)
-    left, hold, t_decl, r_decl = stage, (0.0, 0.0), NAN, NAN
+    left, hold, t_decl, r_decl, t_held0 = stage, (0.0, 0.0), NAN, NAN, 0.0
     c_f, c_r, t_f = 0.0, NAN, 0.0  # the decline's, the resume's low-pass (NaN: none yet)
     dock = dock_position(s.station)
     t, tau_last = 0.0, (0.0, 0.0, 0.0)
@@ -343,10 +343,13 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
             c_f, c_r = resume_filtered(c_f, c_r, X[CUR + 2], t - t_f, s.estimator)
             t_f = t
             m = sensed[0]  # (its range, made here on every step, is range_of's below)
+            was = stage == DECLINED
             stage, left, hold, c_r = decline_check(t, stage, left, hold, m,
                                                    range_to_dock(m.t_l, m.t_r), s, v_lim,
-                                                   c_f, c_r)
+                                                   c_f, c_r, t - t_held0)
             if stage == DECLINED:
+                if not was:
+                    t_held0 = t  # the latest decline (hold_time counts from here)
                 if math.isnan(t_decl):
                     t_decl = t
                 r_d = math.hypot(X[0] - dock[0], X[1] - dock[1])

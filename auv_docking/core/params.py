@@ -197,6 +197,8 @@ class Estimator:
                                 'about to commit (within hold_margin outside switch_range '
                                 '+ hold_margin) declines from commit_ratio, and none '
                                 'resumes (0 = off; config/currents.yaml: 75)', hi=3600.0)
+    hold_time: float = nonneg(0.0, 's', 'declined: the shortest hold before a resume, from '
+                              'the decline (0 = none; config/currents.yaml: 120)', hi=3600.0)
     commit_ratio: float = param(0.8, '', 'the commit gate declines from this fraction of '
                                 'the authority limit (<= decline_ratio)', lo=0.0, hi=10.0)
     hold_sway_ratio: float = param(0.0, '', 'declined: the hold turns from bow into the '

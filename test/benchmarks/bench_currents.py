@@ -173,11 +173,16 @@ def main():
     p.add_argument('--tide-runs', type=int, default=1000)
     p.add_argument('--realistic-runs', type=int, default=63,
                    help='runs per direction of realistic.yaml (ZOH engine; 0 = skip)')
+    p.add_argument('--set', action='append', default=[], metavar='SECTION.KEY=VALUE',
+                   help='override a parameter of config/currents.yaml (the envelope, the '
+                   '1000-start and tide campaigns), e.g. --set sim.dt=0.05 --set '
+                   'sim.control_rate_hz=20.0 (docs/currents.md, the integration step)')
     a = p.parse_args()
     a.chunk = a.chunk or max(8 * a.workers, 16)
-    s = load_scenario('currents.yaml')
+    s = load_scenario('currents.yaml', a.set)
     print(f'bench_currents: {a.runs} runs a cell, {len(a.speeds)} speeds x {a.directions} '
-          f'directions, {a.workers} workers, {load()}', flush=True)
+          f'directions, {a.workers} workers, sim.dt {s.sim.dt} s, t_max {s.sim.t_max} s '
+          f'{" ".join(a.set)}, {load()}', flush=True)
     run_campaign(s, 2, a.seed, RING, a.workers)  # compile outside the timings
     report_envelope(a, s, *envelope_and_baseline(a, s))
     campaigns(a, s)
