@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # this tree, not t
 from auv_docking.config import load_scenario  # noqa: E402
 from auv_docking.core import current as cur  # noqa: E402
 from auv_docking.core.campaign import in_process, run_campaign, summarize  # noqa: E402
-from auv_docking.tools.envelope import cells, parse_speeds, run_envelope  # noqa: E402
+from auv_docking.tools.envelope import cells, dumps, parse_speeds, run_envelope  # noqa: E402
 
 RING = (60.0, 150.0)
 FULL = 35200  # runs of the issue's envelope
@@ -177,6 +177,8 @@ def main():
                    help='override a parameter of config/currents.yaml (the envelope, the '
                    '1000-start and tide campaigns), e.g. --set sim.dt=0.05 --set '
                    'sim.control_rate_hz=20.0 (docs/currents.md, the integration step)')
+    p.add_argument('--records', type=Path, metavar='FILE.jsonl',
+                   help="write the envelope's cell records (docking_montecarlo's JSON lines)")
     a = p.parse_args()
     a.chunk = a.chunk or max(8 * a.workers, 16)
     s = load_scenario('currents.yaml', a.set)
@@ -184,7 +186,10 @@ def main():
           f'directions, {a.workers} workers, sim.dt {s.sim.dt} s, t_max {s.sim.t_max} s '
           f'{" ".join(a.set)}, {load()}', flush=True)
     run_campaign(s, 2, a.seed, RING, a.workers)  # compile outside the timings
-    report_envelope(a, s, *envelope_and_baseline(a, s))
+    out = envelope_and_baseline(a, s)
+    if a.records:
+        a.records.write_text(''.join(dumps(r) + '\n' for r in out[0]))
+    report_envelope(a, s, *out)
     campaigns(a, s)
 
 
