@@ -483,3 +483,76 @@ def test_crossing_guard_reference():
         assert (rp[0] - rm[0]) / (2 * h) == pytest.approx(r0[1], abs=1e-6)
         assert (rp[1] - rm[1]) / (2 * h) == pytest.approx(r0[2], abs=1e-5)
         assert r0[0] > 0.8 - 0.1 * t + 0.02 * t * t  # held further off than l_xd
+
+
+def test_lead_limited_reference():
+    """
+    The lead limit: l_d itself while it leads l_x by at most a, else (l_x - k a, 0, 0).
+
+    The vehicle 5 m ahead of the baseline (l_x 5 m): a reference at 4.7 m (0.3 m ahead of
+    it) passes with a = 0.4 m, the very tuple, as any with a = 0 (the default); one at
+    4 m (1 m ahead) becomes 4.6 m with zero derivatives. Ahead of the vehicle the other
+    way (the reference further from the dock, the vehicle backs off) it is not bounded,
+    on either side of the baseline. stage2_reference is the guard, then the lead: at
+    the baseline, 0.5 m aside, the guard's 1 m stand-off wins over the lead's 0.6 m.
+    Broken on purpose once: the bound on the wrong side (k l_xd > k l_x + a): the 4 m
+    reference passed.
+    """
+    e = Estimator(enabled=True, lead_limit=0.4)
+    for k in (1.0, -1.0):  # the vehicle on the side the profile comes from (sign of l0)
+        t_l, t_r = moving_fixes(0.0, (0.1, k * 5.0), (0.0, 0.0), math.radians(-90.0 * k))
+        l_x = cur.distances(t_l, t_r)[0]
+        assert l_x == pytest.approx(k * 5.0, abs=1e-9)
+        near = (k * 4.7, -k * 0.2, 0.01)
+        assert cur.lead_limited(near, k * 20.0, t_l, t_r, e) is near
+        far = (k * 4.0, -k * 0.2, 0.01)
+        assert cur.lead_limited(far, k * 20.0, t_l, t_r, Estimator()) is far
+        assert cur.lead_limited(far, k * 20.0, t_l, t_r, e) == pytest.approx(
+            (l_x - k * 0.4, 0.0, 0.0), abs=1e-12)
+        behind = (k * 9.0, k * 0.2, 0.0)  # further out than the vehicle: not bounded
+        assert cur.lead_limited(behind, k * 20.0, t_l, t_r, e) is behind
+    t_l, t_r = moving_fixes(0.0, (0.5, 0.6), (0.0, 0.0), math.radians(-90.0))
+    both = Estimator(enabled=True, lead_limit=0.4, guard_standoff=1.0)
+    l_x = cur.distances(t_l, t_r)[0]
+    assert cur.stage2_reference((0.0, 0.0, 0.0), 5.0, t_l, t_r, 0.0, 0.0, both) == \
+        pytest.approx((1.0, 0.0, 0.0), abs=1e-12)
+    assert cur.stage2_reference((0.0, 0.0, 0.0), 5.0, t_l, t_r, 0.0, 0.0,
+                                Estimator(enabled=True, lead_limit=0.4)) == \
+        pytest.approx((l_x - 0.4, 0.0, 0.0), abs=1e-12)
+
+
+@pytest.mark.parametrize('lead', [0.3, 0.8])
+def test_lead_limit_closes_at_its_speed(lead):
+    """
+    Held back behind a finished profile, the vehicle closes at a (1 + K5 K7)/(K5 + K7).
+
+    The closed form of current.lead_limited's docstring, on the plant (vehicle.dynamics,
+    Table I) under the stage-2 law (eq. 29-30) with the true damping, no current,
+    aligned, from rest 20 m out: the surge speed settles at 0.5185 a with Section 4's
+    gains within 30 s, while the reference stays a ahead (z6x = a). Without the limit
+    the same start passes 2 m/s (towards (K5 + 1/K7) x 20 m). Broken on purpose once:
+    the moving point's own derivative as l_xd_dot (-R_a v): the speed ran away (3.4
+    and 5.5 m/s at 30 s).
+    """
+    g = S.stage2
+    want = lead * (1.0 + g.K5 * g.K7) / (g.K5 + g.K7)
+    pv, pw = psi_v_true(VEH), psi_w_true(VEH)
+    for a in (lead, 0.0):
+        e = Estimator(enabled=True, lead_limit=a)
+        x = [0.0, 20.0, math.radians(-90.0), 0.0, 0.0, 0.0]  # 20 m out, bow to the dock
+        dt, t, top = 0.01, 0.0, 0.0
+        while t < 30.0 and x[1] > 2.0:
+            t_l, t_r = fixes(x, S)
+            l_d = cur.stage2_reference((0.0, 0.0, 0.0), 20.0, t_l, t_r, x[3], x[4], e)
+            b = cur.stage2_law_c(t_l, t_r, x[3], x[4], x[5], (0.0, 0.0), pv, pw, l_d, g, VEH)
+            xd = dynamics(x, (b.tau_u, b.tau_v, b.tau_w), VEH)
+            x = [xi + dt * d for xi, d in zip(x, xd)]
+            t += dt
+            top = max(top, x[3])
+            if a:
+                assert b.z6[0] == pytest.approx(a, abs=1e-9)  # the reference leads by a
+        if a:
+            assert x[3] == pytest.approx(want, rel=2e-3)
+            assert top < want * 1.01
+        else:
+            assert top > 2.0

@@ -193,11 +193,12 @@ def test_bad_estimator_parameters(bad):
                                   ('current.speed=0.1', 'current.rotation_rate=30'),
                                   ('current.speed=0.15', 'estimator.guard_standoff=1.0',
                                    'estimator.guard_lateral=0', 'estimator.guard_band=0.005'),
+                                  ('current.speed=0.15', 'estimator.lead_limit=0.05'),
                                   ('current.speed=0.2', 'current.direction_deg=30',
                                    'estimator.resume_filter=120', 'estimator.commit_time=75',
                                    'estimator.resume_ratio=0.92',
                                    'estimator.hold_sway_ratio=0.7')],
-                         ids=['docks', 'declines', 'turning', 'guarded', 'gated'])
+                         ids=['docks', 'declines', 'turning', 'guarded', 'led', 'gated'])
 def test_batch_kernel_matches_simulate(over):
     """
     The numba kernel runs the estimator, the laws and the decline as simulate() does.
@@ -211,7 +212,8 @@ def test_batch_kernel_matches_simulate(over):
     the loop, gap.max() was 0). 'gated': config/currents.yaml's decision (the resume's
     average, the commit gate, the hold turned towards the approach) at 0.17 m/s
     across, 0.1 along (84 % of the limit): declined at the commit gate (57 s), resumed,
-    in stage 2 at t_max.
+    in stage 2 at t_max. 'led': the lead limit at 5 cm, so that it acts (z6x at 5 cm
+    over more than 100 steps, never above).
     """
     from auv_docking.core.batch import simulate_batch
     s = load_scenario('anywhere.yaml', ('estimator.enabled=true', 'sim.t_max=400') + over)
@@ -230,6 +232,9 @@ def test_batch_kernel_matches_simulate(over):
         T = profile_duration(l0, s.stage2)
         gap = l_xd - np.array([profile_at(l0, r.t_switch, T, tk)[0] for tk in t])
         assert gap.min() > -1e-12 and gap.max() > 0.05
+    if 'estimator.lead_limit=0.05' in over:  # the lead limit acted: z6x = 0.05 m
+        z6x = r.col('z6x')[r.col('stage') == STAGE_CODE[Stage.STAGE2]]
+        assert np.sum(np.abs(z6x - 0.05) < 1e-12) > 100 and z6x.max() < 0.05 + 1e-12
     if r.docked:
         assert b['t_dock'][0] == pytest.approx(r.t_dock, abs=1e-9)
         assert math.isnan(b['t_decline'][0])
@@ -288,6 +293,38 @@ def test_crossing_guard_wired_in_loop_and_controller():
         cs = replace(cs, profile=Profile(20.0, 0.0, 100.0))
         _, terms = controller.law_current(Stage.STAGE2, m, 200.0, cs, s)
         assert terms.z6[0] == pytest.approx(l_x - want, abs=1e-12)
+
+
+def test_lead_limit_wired_in_loop_and_controller():
+    """
+    Both stage-2 laws with the current (core.loop and the onboard controller) bound the lead.
+
+    The vehicle 6 m out on the approach, the profile over (l_xd = 0), lead_limit 0.4 m:
+    the loop's law logs l_xd = l_x - 0.4 m and z6x = 0.4 m, the controller's z6x is
+    0.4 m too; with the limit off both are l_x. Broken on purpose once: the loop's law
+    on guard_reference alone (its z6x was l_x).
+    """
+    from dataclasses import replace
+    from auv_docking.core import loop
+    from auv_docking.core.stage2 import distances, Profile
+    from auv_docking.core.usbl import Measurement, transponders_body
+    for lead in (0.4, 0.0):
+        s = load_scenario('anywhere.yaml', CONTINUOUS + (f'estimator.lead_limit={lead}',))
+        x = (0.1, 6.0, math.radians(-90.0), 0.0, 0.0, 0.0)
+        t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
+        l_x = distances(t_l, t_r)[0]
+        want = lead if lead else l_x
+        m = Measurement(t_l, t_r, 0.0, 0.0, 0.0)
+        X = loop.initial_state(x, s, None, loop.workspace(s)[0])
+        p = (STAGE_CODE[Stage.STAGE2], 0.0, (20.0, 0.0, 100.0), None, (0.0, 0.0))
+        _, z = loop._law_current(X, 200.0, p, m, s, [0.0] * loop.NX)
+        assert z[5] == pytest.approx(want, abs=1e-12)
+        assert z[11] == pytest.approx(l_x - want, abs=1e-12)
+        cs = controller.initial_state(s, started=True)
+        cs = controller.estimate_current(cs, m, 200.0, s)
+        cs = replace(cs, profile=Profile(20.0, 0.0, 100.0))
+        _, terms = controller.law_current(Stage.STAGE2, m, 200.0, cs, s)
+        assert terms.z6[0] == pytest.approx(want, abs=1e-12)
 
 
 def test_hold_heading_wired_in_loop_and_controller():

@@ -109,9 +109,9 @@ def law_current(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: 
     if stage == Stage.STAGE1:
         terms = cur.stage1_law_c(m.t_l, m.t_r, m.u, m.v, m.w, cb, s.stage1, s.vehicle)
         return (terms.tau_u, 0.0, terms.tau_w), terms
-    if stage == Stage.STAGE2:  # l_xd held off the baseline while |l_y| is large (guard)
-        l_d = cur.guard_reference(cs.profile.at(t), cs.profile.l0, m.t_l, m.t_r, m.u, m.v,
-                                  s.estimator)
+    if stage == Stage.STAGE2:  # the guard (l_xd off the baseline while |l_y| large), lead
+        l_d = cur.stage2_reference(cs.profile.at(t), cs.profile.l0, m.t_l, m.t_r, m.u, m.v,
+                                   s.estimator)
         terms = cur.stage2_law_c(m.t_l, m.t_r, m.u, m.v, m.w, cb, cs.psi_hat_v, cs.psi_hat_w,
                                  l_d, s.stage2, s.vehicle)
         return (terms.tau_u, terms.tau_v, terms.tau_w), terms

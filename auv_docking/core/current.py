@@ -340,6 +340,45 @@ def guard_reference(l_d, l0: float, t_l, t_r, u: float, v: float, e):
 
 
 @jitable
+def lead_limited(l_d, l0: float, t_l, t_r, e):
+    """
+    Return stage 2's l_xd reference with its lead on the vehicle bounded (ours).
+
+    Why: the law is stiff in l_x. With z6 = l - l_d and the cross term R_a^T z6 of
+    eq. (29), z8 settles at R_a^T z6 / K7, so the vehicle closes at about
+    (K5 + 1/K7) z6x, 0.53 m/s a metre of lag with Section 4's gains, whatever the
+    profile's v_peak: when the reference gets ahead of it (the vehicle held back by an
+    along-track current, the guard letting go of its stand-off) it surges at the dock,
+    and the fixes' lag (1 Hz, the acoustic delay, the observer) times that speed can
+    carry it across the baseline before the measured range reaches dock_range
+    (docs/currents.md). So: with a = estimator.lead_limit and k the sign of l0 (the
+    side it comes from), while k l_xd < k l_x - a the reference is (l_x - k a, 0, 0):
+    a set point a ahead of the vehicle that moves with it, derivatives zero. Not the
+    moving point's own derivative (-R_a v): that feeds the velocity back through
+    v_d2 and the law accelerates without bound. Zero makes it a speed regulator:
+    aligned, with the damping cancelled, z6x = a, v_d2_dot = -K5 u and
+    u_dot = a - K7 (u - K5 a) - K5 u, so u settles at a (1 + K5 K7) / (K5 + K7)
+    (0.519 a). The lead the other way (the vehicle nearer the dock than its
+    reference: it backs off) is not bounded. l_d itself, the very tuple, while
+    k l_xd >= k l_x - a or a = 0 (the default): runs that track are unchanged.
+    """
+    a = e.lead_limit
+    if a == 0.0:
+        return l_d
+    k = 1.0 if l0 >= 0.0 else -1.0
+    l_x = distances(t_l, t_r)[0]
+    if k * l_d[0] >= k * l_x - a:
+        return l_d
+    return l_x - k * a, 0.0, 0.0
+
+
+@jitable
+def stage2_reference(l_d, l0: float, t_l, t_r, u: float, v: float, e):
+    """Return stage 2's l_xd reference with the currents' shaping: the guard, then the lead."""
+    return lead_limited(guard_reference(l_d, l0, t_l, t_r, u, v, e), l0, t_l, t_r, e)
+
+
+@jitable
 def resume_filtered(c_f: float, c_r: float, cross: float, h: float, e):
     """
     Return (c_f, c_r): the decline's low-pass after h [s], and the resume's average.

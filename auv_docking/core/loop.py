@@ -34,9 +34,9 @@ import math
 
 from .actuation import applied, filter_rate
 from .approach import homing_law, l_bar_rates, virtual_fixes
-from .current import (authority_limit, bearing, current_at, decline_update, guard_reference,
-                      hold_fixes, rates as current_rates, resume_filtered, stage1_law_c,
-                      stage2_law_c, to_body)
+from .current import (authority_limit, bearing, current_at, decline_update, hold_fixes,
+                      rates as current_rates, resume_filtered, stage1_law_c, stage2_law_c,
+                      stage2_reference, to_body)
 from .jit import buffer, is_choice, is_enabled, jitable, specialise
 from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
 from .stage1 import alpha_1, stage1_law
@@ -183,9 +183,9 @@ def _law_current(X, t: float, p, m, s, out):
                                                      s.approach)
         a = stage1_law_c(t_l, t_r, u, v, m.w, cb, s.stage1, s.vehicle)
         tau_cmd, z = (a.tau_u, 0.0, a.tau_w), _stage1_terms(a)
-    elif stage == STAGE2:  # l_xd held off the baseline while |l_y| is large (the guard)
-        l_d = guard_reference(profile_at(prof[0], prof[1], prof[2], t), prof[0], m.t_l, m.t_r,
-                              u, v, s.estimator)
+    elif stage == STAGE2:  # the guard (l_xd off the baseline while |l_y| is large), the lead
+        l_d = stage2_reference(profile_at(prof[0], prof[1], prof[2], t), prof[0], m.t_l,
+                               m.t_r, u, v, s.estimator)
         pv, pw = psi_hat(X)
         b = stage2_law_c(m.t_l, m.t_r, u, v, m.w, cb, pv, pw, l_d, s.stage2, s.vehicle)
         tau_cmd = (b.tau_u, b.tau_v, b.tau_w)

@@ -196,7 +196,7 @@ class Estimator:
     commit_time: float = nonneg(0.0, 's', 'before the estimate has run this long, a vehicle '
                                 'about to commit (within hold_margin outside switch_range '
                                 '+ hold_margin) declines from commit_ratio, and none '
-                                'resumes (0 = off; config/currents.yaml: 75)', hi=3600.0)
+                                'resumes (0 = off; config/currents.yaml: 120)', hi=3600.0)
     hold_time: float = nonneg(0.0, 's', 'declined: the shortest hold before a resume, from '
                               'the decline (0 = none; config/currents.yaml: 120)', hi=3600.0)
     commit_ratio: float = param(0.8, '', 'the commit gate declines from this fraction of '
@@ -212,7 +212,11 @@ class Estimator:
                                  'to guard_standoff', hi=100.0)
     guard_standoff: float = nonneg(0.0, 'm', 'stage 2: the guard holds l_xd this far off '
                                    'the baseline beyond the band (0 = off; '
-                                   'config/currents.yaml: 1)', hi=100.0)
+                                   'config/currents.yaml: 1.5)', hi=100.0)
+    lead_limit: float = nonneg(0.0, 'm', 'stage 2: the l_xd reference leads the measured '
+                               'l_x towards the dock by at most this; beyond, it moves with '
+                               'the vehicle, which then closes at about 0.52 x this [m/s] '
+                               '(0 = off; config/currents.yaml: 0.4)', hi=100.0)
 
 
 @dataclass(frozen=True)
