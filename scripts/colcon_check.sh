@@ -5,6 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$PWD
 ws=$(mktemp -d /tmp/auv_docking_ws.XXXXXX)
+# removed on exit; AUV_DOCKING_KEEP_WS=1 keeps it to look into
+[ -n "${AUV_DOCKING_KEEP_WS:-}" ] || trap 'rm -rf "$ws"' EXIT
 mkdir -p "$ws/src"
 ln -s "$repo" "$ws/src/auv_docking"
 source .venv/bin/activate
@@ -16,4 +18,4 @@ colcon test-result --verbose | tail -n 3
 exe=install/auv_docking/lib/auv_docking/docking_controller
 test -x "$exe"
 python "$repo/scripts/smoke_node.py" "$exe" "$repo/config/paper.yaml"
-echo "colcon check: ok ($ws)"
+echo "colcon check: ok"

@@ -263,6 +263,28 @@ def test_paper_results_bit_for_bit():
         assert np.all(np.isnan(r.col('current_x')))
 
 
+def stage2_terms_both(s, x):
+    """
+    Return (l_x, loop's law terms, controller's Stage2Terms) at plant state x in stage 2.
+
+    The profile from 20 m at 0 s over 100 s, seen at 200 s (l_xd = 0), the vehicle at
+    rest: core.loop's law with the current and the onboard controller's, on the fixes.
+    """
+    from dataclasses import replace
+    from auv_docking.core import loop
+    from auv_docking.core.stage2 import distances, Profile
+    from auv_docking.core.usbl import Measurement, transponders_body
+    t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
+    m = Measurement(t_l, t_r, 0.0, 0.0, 0.0)
+    X = loop.initial_state(x, s, None, loop.workspace(s)[0])
+    p = (STAGE_CODE[Stage.STAGE2], 0.0, (20.0, 0.0, 100.0), None, (0.0, 0.0))
+    _, z = loop._law_current(X, 200.0, p, m, s, [0.0] * loop.NX)
+    cs = controller.estimate_current(controller.initial_state(s, started=True), m, 200.0, s)
+    cs = replace(cs, profile=Profile(20.0, 0.0, 100.0))
+    _, terms = controller.law_current(Stage.STAGE2, m, 200.0, cs, s)
+    return distances(t_l, t_r)[0], z, terms
+
+
 def test_crossing_guard_wired_in_loop_and_controller():
     """
     Both stage-2 laws with the current (core.loop and the onboard controller) use the guard.
@@ -272,26 +294,12 @@ def test_crossing_guard_wired_in_loop_and_controller():
     controller's are l_x - 1 m; with the guard off both are l_x. Broken on purpose once:
     loop._law_current without guard_reference (its l_xd was 0).
     """
-    from auv_docking.core import loop
-    from auv_docking.core.stage2 import distances, Profile
-    from auv_docking.core.usbl import Measurement, transponders_body
     for standoff, want in ((1.0, 1.0), (0.0, 0.0)):
         s = load_scenario('anywhere.yaml', CONTINUOUS + (
             f'estimator.guard_standoff={standoff}',))
-        x = (0.5, 0.4, math.radians(-90.0), 0.0, 0.0, 0.0)
-        t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
-        l_x = distances(t_l, t_r)[0]
-        m = Measurement(t_l, t_r, 0.0, 0.0, 0.0)
-        X = loop.initial_state(x, s, None, loop.workspace(s)[0])
-        p = (STAGE_CODE[Stage.STAGE2], 0.0, (20.0, 0.0, 100.0), None, (0.0, 0.0))
-        _, z = loop._law_current(X, 200.0, p, m, s, [0.0] * loop.NX)
+        l_x, z, terms = stage2_terms_both(s, (0.5, 0.4, math.radians(-90.0), 0.0, 0.0, 0.0))
         assert z[11] == pytest.approx(want, abs=1e-12)
         assert z[5] == pytest.approx(l_x - want, abs=1e-12)
-        cs = controller.initial_state(s, started=True)
-        cs = controller.estimate_current(cs, m, 200.0, s)
-        from dataclasses import replace
-        cs = replace(cs, profile=Profile(20.0, 0.0, 100.0))
-        _, terms = controller.law_current(Stage.STAGE2, m, 200.0, cs, s)
         assert terms.z6[0] == pytest.approx(l_x - want, abs=1e-12)
 
 
@@ -304,26 +312,12 @@ def test_lead_limit_wired_in_loop_and_controller():
     0.4 m too; with the limit off both are l_x. Broken on purpose once: the loop's law
     on guard_reference alone (its z6x was l_x).
     """
-    from dataclasses import replace
-    from auv_docking.core import loop
-    from auv_docking.core.stage2 import distances, Profile
-    from auv_docking.core.usbl import Measurement, transponders_body
     for lead in (0.4, 0.0):
         s = load_scenario('anywhere.yaml', CONTINUOUS + (f'estimator.lead_limit={lead}',))
-        x = (0.1, 6.0, math.radians(-90.0), 0.0, 0.0, 0.0)
-        t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
-        l_x = distances(t_l, t_r)[0]
+        l_x, z, terms = stage2_terms_both(s, (0.1, 6.0, math.radians(-90.0), 0.0, 0.0, 0.0))
         want = lead if lead else l_x
-        m = Measurement(t_l, t_r, 0.0, 0.0, 0.0)
-        X = loop.initial_state(x, s, None, loop.workspace(s)[0])
-        p = (STAGE_CODE[Stage.STAGE2], 0.0, (20.0, 0.0, 100.0), None, (0.0, 0.0))
-        _, z = loop._law_current(X, 200.0, p, m, s, [0.0] * loop.NX)
         assert z[5] == pytest.approx(want, abs=1e-12)
         assert z[11] == pytest.approx(l_x - want, abs=1e-12)
-        cs = controller.initial_state(s, started=True)
-        cs = controller.estimate_current(cs, m, 200.0, s)
-        cs = replace(cs, profile=Profile(20.0, 0.0, 100.0))
-        _, terms = controller.law_current(Stage.STAGE2, m, 200.0, cs, s)
         assert terms.z6[0] == pytest.approx(want, abs=1e-12)
 
 
