@@ -1,5 +1,5 @@
 """
-Campaigns on a Dask cluster: the tasks of `core.campaign` run on distributed's workers.
+Campaigns on a Dask cluster: the tasks of `core.sim.campaign` run on distributed's workers.
 
 A campaign (or a sweep of them) is a list of `campaign.Task`, each a chunk of runs
 whose starts and seeds were drawn for the whole campaign; any worker may run any
@@ -16,7 +16,7 @@ processes started here) and yields an executor for `campaign.run_campaigns`.
 - Each worker process compiles the numba kernel once, on its first task, under a
   file lock next to the kernel cache: on a machine with many workers the first
   compiles and writes the cache, the others wait and load it (the cache folder is
-  keyed by a hash of the core sources, `core.batch._cache_dir`).
+  keyed by a hash of the core sources, `core.sim.batch._cache_dir`).
 - Every result carries that hash: a worker with other core sources is an error.
 """
 
@@ -55,7 +55,7 @@ def _distributed():
 
 def sources_hash() -> str:
     """Return the hash of the core sources the kernel is built from (its cache key)."""
-    from .core import batch
+    from .core.sim import batch
     return Path(batch._cache_dir()).name.removeprefix('numba-')
 
 
@@ -63,7 +63,7 @@ def _cache_lock_path() -> Path:
     """Return the lock file beside the numba cache folder this process uses."""
     from numba.core import config as numba_config
 
-    from .core import batch
+    from .core.sim import batch
     folder = Path(numba_config.CACHE_DIR or batch._cache_dir())
     folder.parent.mkdir(parents=True, exist_ok=True)
     return folder.parent / f'{folder.name}.lock'
@@ -75,7 +75,7 @@ _warm = False  # this worker process has run the kernel once
 def _warm_up(task):
     """Run one run of the task under the cache lock: compile (or load) the kernel once."""
     global _warm
-    from .core.campaign import run_task
+    from .core.sim.campaign import run_task
     try:
         import fcntl
     except ImportError:  # pragma: no cover (not POSIX: no lock, numba's cache is atomic)
@@ -90,7 +90,7 @@ def _warm_up(task):
 
 def run_on_worker(task) -> dict:
     """Run one task on a Dask worker (one thread); tag the result with the sources hash."""
-    from .core.campaign import run_task
+    from .core.sim.campaign import run_task
     if not _warm:
         _warm_up(task)
     r = run_task(task, 1)
@@ -110,7 +110,7 @@ def default_chunk(s, runs: int, slots: int) -> int:
     Smaller chunks balance better at the end of a campaign and lose less when a
     worker dies; larger ones spend less on the scheduler (see docs/cluster.md).
     """
-    from .core.batch_py import needs_python_engine
+    from .core.sim.batch_py import needs_python_engine
     per_run = PER_RUN_S['zoh' if needs_python_engine(s) else 'kernel']
     cap = max(1, int(TASK_SECONDS / per_run))
     return max(1, min(cap, math.ceil(runs / (4 * max(1, slots)))))

@@ -440,7 +440,7 @@ def error_peaks(errors_raw) -> dict:
 
 
 def _summary(monitor, live, scenario, wall_s):
-    from .core.simulate import final_errors
+    from .core.sim.simulate import final_errors
     from .ros.convert import odom_of
     st = monitor.state or {}
 

@@ -8,7 +8,7 @@ stage-2 damping estimates against their true values. Each file's title (and its 
 Title metadata) names the paper figure it reproduces.
 
 The history is any mapping name -> 1-D array with the columns of
-`core.simulate.COLS` that it has (an offline run, or a bag read back): a figure is
+`core.sim.simulate.COLS` that it has (an offline run, or a bag read back): a figure is
 drawn from what is there, a missing column is left out of it.
 """
 
@@ -44,7 +44,7 @@ def plot_trajectory(ax, h, station, t_switch, switch_range=None):
     station is (t_l, t_r) [m]; switch_range [m] draws the circle of the stage switch.
     """
     from .core.params import Station
-    from .core import scene
+    from .core.models import scene
     st = Station(t_l=tuple(station[0]), t_r=tuple(station[1]))
     x, y = np.asarray(h['x'], float), np.asarray(h['y'], float)
     ax.plot(x, y, lw=1.2, label='vehicle')
@@ -228,7 +228,7 @@ def write_campaign_figure(c, s, out_dir, n_traj: int = 8):
     """
     Write the campaign figure (starts by outcome, a few trajectories); return its path.
 
-    c is a `core.campaign.Campaign`, s its Scenario. The trajectories shown are the
+    c is a `core.sim.campaign.Campaign`, s its Scenario. The trajectories shown are the
     first failures of each kind and the first docked runs, up to n_traj in all (at most
     campaign.N_TRAJ of each kind: the trajectories a Campaign keeps).
     """

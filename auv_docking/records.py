@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import scenario_from_yaml, scenario_yaml
-from .core.campaign import Campaign, OUTCOMES
+from .core.sim.campaign import Campaign, OUTCOMES
 
 FORMAT = 'auv_docking.campaign_records/1'
 STATE = ('x', 'y', 'psi', 'u', 'v', 'w')

@@ -65,6 +65,6 @@
       lx_filter_rate: 0.2     # [1/s] hand-over l_x, |l_y| filter bandwidth
       handover_lateral: 50.0  # [m] hand over only within this |l_y| (> lateral_offset)
       side_settle: 5.0        # [s] homing side follows the fixes this long, then fixed
-    usbl:               # the controller's use of its fixes: station observer, core/observer.py
+    usbl:               # the controller's use of its fixes: station observer, core/laws/observer.py
       observer_rate: 0.3          # [1/s] midpoint bandwidth (0 = fixes as they are)
       observer_bearing_rate: 0.05 # [1/s] baseline direction bandwidth (0 = as measured)

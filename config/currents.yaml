@@ -1,5 +1,5 @@
 # config/anywhere_noisy.yaml in a 0.15 m/s cross-track current, with the onboard current
-# estimator (core.current, docs/currents.md): the controller estimates the current from
+# estimator (core.laws.current, docs/currents.md): the controller estimates the current from
 # its fixes, over-ground velocities, wrench and model, counteracts it, or declines.
 /**:
   ros__parameters:
@@ -77,10 +77,10 @@
       lx_filter_rate: 0.2     # [1/s] hand-over l_x, |l_y| filter bandwidth
       handover_lateral: 50.0  # [m] hand over only within this |l_y| (> lateral_offset)
       side_settle: 5.0        # [s] homing side follows the fixes this long, then fixed
-    usbl:               # the controller's use of its fixes: station observer, core/observer.py
+    usbl:               # the controller's use of its fixes: station observer, core/laws/observer.py
       observer_rate: 0.3          # [1/s] midpoint bandwidth (0 = fixes as they are)
       observer_bearing_rate: 0.05 # [1/s] baseline direction bandwidth (0 = as measured)
-    estimator:          # the controller's onboard current estimate (core.current)
+    estimator:          # the controller's onboard current estimate (core.laws.current)
       enabled: true
       velocity_gain: 1.0    # [1/s] observer gain on the over-ground velocity error
       current_gain: 1.5     # [1/s] adaptation gain of the current estimate

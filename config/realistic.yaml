@@ -84,7 +84,7 @@
       gate: 3.0               # [m] reject fixes this far from the prediction
       gate_growth: 1.0        # [m/s] gate growth with the age of the last accepted fix
       max_rejects: 3          # [-] then re-acquire
-      observer_rate: 0.3          # [1/s] station observer: midpoint bandwidth (core/observer.py)
+      observer_rate: 0.3          # [1/s] station observer: midpoint bandwidth (core/laws/observer.py)
       observer_bearing_rate: 0.05 # [1/s] station observer: baseline direction bandwidth
     safety:
       usbl_timeout: 3.0       # [s]

@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from auv_docking.config import load_scenario  # noqa: E402
-from auv_docking.core.batch import simulate_batch  # noqa: E402
+from auv_docking.core.sim.batch import simulate_batch  # noqa: E402
 
 STARTS = [(10.0, -100.0, 90.0), (-100.0, 10.0, 150.0), (120.0, -60.0, 180.0),
           (-60.0, -120.0, 45.0), (90.0, 90.0, -30.0), (-130.0, 60.0, -90.0)]

@@ -1,7 +1,7 @@
 """
 Bags for the bag tests and the benchmark (a helper, not collected).
 
-`write_closed_loop_bag` runs the discrete controller (core.controller.step, stepped as
+`write_closed_loop_bag` runs the discrete controller (core.onboard.controller.step, stepped as
 the node steps it) on the offline plant (RK4, command held over the period) and writes
 what the lockstep graph publishes per step: usbl/left, usbl/right, nav/twist, cmd/wrench, and
 docking/state at each stage change. Messages are serialised by rclpy, so the bag is
@@ -10,10 +10,10 @@ what rclpy would have put on the wire.
 
 from auv_docking.bags.msgtypes import typestore
 from auv_docking.bags.qosmap import bag_qos
-from auv_docking.core import controller
-from auv_docking.core.supervisor import ACTIVE
-from auv_docking.core.usbl import measure
-from auv_docking.core.vehicle import rk4_plant
+from auv_docking.core.laws.supervisor import ACTIVE
+from auv_docking.core.models.usbl import measure
+from auv_docking.core.models.vehicle import rk4_plant
+from auv_docking.core.onboard import controller
 from auv_docking.ros import convert, qos
 import numpy as np
 from rclpy.serialization import serialize_message

@@ -9,10 +9,10 @@ Derivatives along a trajectory are then checked with central differences
 (f(t + h) - f(t - h)) / 2h of the logged samples.
 """
 
-from auv_docking.core.stage1 import stage1_law
-from auv_docking.core.stage2 import stage2_law
-from auv_docking.core.usbl import transponders_body
-from auv_docking.core.vehicle import dynamics
+from auv_docking.core.laws.stage1 import stage1_law
+from auv_docking.core.laws.stage2 import stage2_law
+from auv_docking.core.models.usbl import transponders_body
+from auv_docking.core.models.vehicle import dynamics
 import numpy as np
 
 H = 1e-3  # [s] RK4 step and finite-difference spacing

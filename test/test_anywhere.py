@@ -4,12 +4,13 @@ from dataclasses import replace
 import math
 
 from auv_docking.config import load_scenario
-from auv_docking.core import approach, controller
+from auv_docking.core.laws import approach
+from auv_docking.core.laws.stage2 import distances
+from auv_docking.core.laws.supervisor import Stage
+from auv_docking.core.models.usbl import measure, transponders_body
+from auv_docking.core.onboard import controller
 from auv_docking.core.params import ParameterError
-from auv_docking.core.simulate import simulate
-from auv_docking.core.stage2 import distances
-from auv_docking.core.supervisor import Stage
-from auv_docking.core.usbl import measure, transponders_body
+from auv_docking.core.sim.simulate import simulate
 import pytest
 
 

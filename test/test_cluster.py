@@ -14,9 +14,10 @@ import uuid
 
 from auv_docking import cluster
 from auv_docking.config import load_scenario
-from auv_docking.core import batch, campaign
-from auv_docking.core.campaign import (campaign_tasks, run_campaign, run_campaigns, run_task,
-                                       summarize)
+from auv_docking.core.sim import batch
+from auv_docking.core.sim import campaign
+from auv_docking.core.sim.campaign import (campaign_tasks, run_campaign, run_campaigns,
+                                           run_task, summarize)
 from auv_docking.records import load_records, save_records
 from auv_docking.tools import montecarlo
 import numpy as np
@@ -318,7 +319,7 @@ def test_ctrl_c_writes_the_finished_runs(capsys, tmp_path, monkeypatch, referenc
 
     Broken on purpose once (the tool re-raising without writing): no file, this failed.
     """
-    from auv_docking.core import campaign
+    from auv_docking.core.sim import campaign
 
     def two_then_ctrl_c(threads=1):
         def executor(tasks):
@@ -610,7 +611,7 @@ def test_cli_ctrl_c_on_a_local_cluster(tmp_path, sig, to_group):
     assert 0 < k < runs and k % chunk == 0
     c, _, meta = load_records(out)
     assert meta['complete'] is False and meta['runs_planned'] == runs and c.outcome.size == k
-    from auv_docking.core.campaign import assemble
+    from auv_docking.core.sim.campaign import assemble
     done = [t for t in campaign_tasks(load_scenario(CFG, SETS), runs, SEED, RING, chunk)
             if t.first in set(c.runs.tolist())]
     _same(assemble(done, {t.first: run_task(t) for t in done}, partial=True), c)

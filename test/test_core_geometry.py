@@ -4,10 +4,10 @@ import math
 
 from auv_docking.core.geometry import (body_to_world, quaternion_of_yaw, rot, skew,
                                        world_to_body, wrap_angle, yaw_of_quaternion)
+from auv_docking.core.laws.stage1 import alpha_1
+from auv_docking.core.laws.stage2 import distances
+from auv_docking.core.models.usbl import transponders_body
 from auv_docking.core.params import Scenario
-from auv_docking.core.stage1 import alpha_1
-from auv_docking.core.stage2 import distances
-from auv_docking.core.usbl import transponders_body
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

@@ -2,7 +2,7 @@
 The functional core imports numpy, numba and the standard library only (STYLE: core).
 
 numba is allowed because it compiles the core's own law source for the batch simulator
-(core/jit.py, core/batch.py); it is a compiler, not ROS or message plumbing.
+(core/jit.py, core/sim/batch.py); it is a compiler, not ROS or message plumbing.
 """
 
 import ast
@@ -102,6 +102,39 @@ def test_layers_import_downwards(path):
     bad = sorted(m for m in package_imports(path)
                  if m != own and m in LAYERS and LAYERS[m] >= LAYERS.get(own, 4))
     assert not bad, f'{path.relative_to(PACKAGE)} ({own}) imports {bad}'
+
+
+# core/'s own layers: the three modules at its top, then its folders in import order.
+CORE_LAYERS = {'params': 0, 'jit': 0, 'geometry': 0, 'models': 1, 'laws': 2, 'onboard': 3,
+               'sim': 4}
+
+
+def core_part_imports(path):
+    """Return the parts of core/ (params, laws, sim, ...) a core file imports from."""
+    parts = path.relative_to(CORE).with_suffix('').parts
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = list(parts[:-1])[:len(parts) - node.level]
+            mod = base + (node.module.split('.') if node.module else [])
+            out.update(mod[:1] if mod else [a.name for a in node.names])
+    return out
+
+
+@pytest.mark.parametrize('path', core_files(), ids=lambda p: str(p.relative_to(CORE)))
+def test_core_folders_import_downwards(path):
+    """
+    Check models < laws < onboard < sim inside core/, each above params, jit, geometry.
+
+    Broken on purpose once (models/usbl.py importing current_at from laws/current.py, where
+    it lived before models/ocean.py): it failed.
+    """
+    own = path.relative_to(CORE).with_suffix('').parts[0]
+    if own == '__init__':
+        return
+    bad = sorted(m for m in core_part_imports(path) - {own}
+                 if CORE_LAYERS[m] >= max(CORE_LAYERS[own], 1))
+    assert not bad, f'core/{path.relative_to(CORE)} ({own}) imports {bad}'
 
 
 def private_attribute_readers(attr: str):

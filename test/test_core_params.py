@@ -3,7 +3,7 @@
 from dataclasses import FrozenInstanceError
 import math
 
-from auv_docking.core.conditions import check_gains
+from auv_docking.core.laws.conditions import check_gains
 from auv_docking.core.params import ParameterError, Scenario
 import pytest
 

@@ -2,9 +2,9 @@
 
 import math
 
+from auv_docking.core.laws.supervisor import Stage
 from auv_docking.core.params import Scenario
-from auv_docking.core.simulate import EVENT_TOL, simulate
-from auv_docking.core.supervisor import Stage
+from auv_docking.core.sim.simulate import EVENT_TOL, simulate
 import pytest
 
 PAPER = Scenario().with_values({'stage1.V_d': 1.6438})  # config/paper.yaml

@@ -2,8 +2,8 @@
 
 import math
 
+from auv_docking.core.laws.stage1 import lyapunov_v1, stage1_law, v1_dot_paper
 from auv_docking.core.params import Scenario, Stage1
-from auv_docking.core.stage1 import lyapunov_v1, stage1_law, v1_dot_paper
 from core_loops import central_diff, fixes, stage1_path
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st

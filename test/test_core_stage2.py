@@ -3,12 +3,12 @@
 import math
 
 from auv_docking.core.geometry import rot, wrap_angle
+from auv_docking.core.laws.stage1 import alpha_1
+from auv_docking.core.laws.stage2 import (distances, initial_estimates, lyapunov_v5, Profile,
+                                          stage2_law, v5_dot_paper)
+from auv_docking.core.models.usbl import transponders_body
+from auv_docking.core.models.vehicle import phi_v, phi_w, psi_v_true, psi_w_true
 from auv_docking.core.params import Scenario
-from auv_docking.core.stage1 import alpha_1
-from auv_docking.core.stage2 import (distances, initial_estimates, lyapunov_v5, Profile,
-                                     stage2_law, v5_dot_paper)
-from auv_docking.core.usbl import transponders_body
-from auv_docking.core.vehicle import phi_v, phi_w, psi_v_true, psi_w_true
 from core_loops import central_diff, H, rk4_path, stage2_path
 from hypothesis import given, settings
 from hypothesis import strategies as st

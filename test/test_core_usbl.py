@@ -2,12 +2,12 @@
 
 import math
 
+from auv_docking.core.laws.stage1 import stage1_law
+from auv_docking.core.laws.stage2 import initial_estimates, Profile, stage2_law
+from auv_docking.core.models.usbl import (baseline, direction_of_arrival, dock_position,
+                                          from_single, measure, noise_table, to_single)
+from auv_docking.core.models.vehicle import psi_v_true, psi_w_true
 from auv_docking.core.params import Scenario
-from auv_docking.core.stage1 import stage1_law
-from auv_docking.core.stage2 import initial_estimates, Profile, stage2_law
-from auv_docking.core.usbl import (baseline, direction_of_arrival, dock_position,
-                                   from_single, measure, noise_table, to_single)
-from auv_docking.core.vehicle import psi_v_true, psi_w_true
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

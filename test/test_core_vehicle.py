@@ -2,9 +2,9 @@
 
 import math
 
+from auv_docking.core.models.vehicle import (dynamics, phi_v, phi_w, psi_v_true, psi_w_true,
+                                             rk4, rk4_plant)
 from auv_docking.core.params import Scenario
-from auv_docking.core.vehicle import (dynamics, phi_v, phi_w, psi_v_true, psi_w_true, rk4,
-                                      rk4_plant)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

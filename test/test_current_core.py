@@ -1,5 +1,5 @@
 """
-core.current: the current estimator, the authority limit, the compensated laws, decline.
+core.laws.current: the current estimator, the authority limit, the compensated laws, decline.
 
 Each check was broken on purpose once and seen to fail: the sign of the current's turn
 in the body (w c_by in the observer), the adaptation sign (k_c R^T e -> -k_c R^T e: the
@@ -9,13 +9,14 @@ fails by ~1e-4), -M S(w) c_b dropped from stage 2 (V5_dot off), the hysteresis i
 
 import math
 
-from auv_docking.core import current as cur
+from auv_docking.core.laws import current as cur
+from auv_docking.core.laws.stage1 import lyapunov_v1, stage1_law, v1_dot_paper
+from auv_docking.core.laws.stage2 import lyapunov_v5, stage2_law, v5_dot_paper
+from auv_docking.core.laws.supervisor import DECLINED, STAGE1
+from auv_docking.core.models import ocean
+from auv_docking.core.models.usbl import transponders_body
+from auv_docking.core.models.vehicle import dynamics, psi_v_true, psi_w_true
 from auv_docking.core.params import Current, Estimator, ParameterError, Scenario
-from auv_docking.core.stage1 import lyapunov_v1, stage1_law, v1_dot_paper
-from auv_docking.core.stage2 import lyapunov_v5, stage2_law, v5_dot_paper
-from auv_docking.core.supervisor import DECLINED, STAGE1
-from auv_docking.core.usbl import transponders_body
-from auv_docking.core.vehicle import dynamics, psi_v_true, psi_w_true
 import numpy as np
 import pytest
 
@@ -121,7 +122,7 @@ def test_follows_rotating_current():
     """A 0.1 m/s current turning 6 deg/min with a 20 % strength swing is followed."""
     c = Current(speed=0.1, direction_deg=30.0, rotation_rate=6.0, strength_amplitude=0.2,
                 strength_period=600.0)
-    r = open_loop(lambda t: cur.current_at(c, t), 600.0)
+    r = open_loop(lambda t: ocean.current_at(c, t), 600.0)
     late = r[r[:, 0] >= 150.0]
     err = np.hypot(late[:, 1] - late[:, 3], late[:, 2] - late[:, 4])
     assert err.max() < 0.01
@@ -133,12 +134,12 @@ def test_follows_rotating_current():
 def test_current_at():
     """Speed/direction equals x/y; a rotation turns it at rotation_rate."""
     a = Current(speed=0.2, direction_deg=90.0)
-    assert cur.current_at(a, 100.0) == pytest.approx((0.0, 0.2), abs=1e-15)
+    assert ocean.current_at(a, 100.0) == pytest.approx((0.0, 0.2), abs=1e-15)
     b = Current(x=0.2, rotation_rate=6.0)
-    assert cur.current_at(b, 600.0) == pytest.approx((0.2 * math.cos(1.0472),
-                                                      0.2 * math.sin(1.0472)), abs=1e-4)
+    assert ocean.current_at(b, 600.0) == pytest.approx((0.2 * math.cos(1.0472),
+                                                        0.2 * math.sin(1.0472)), abs=1e-4)
     z = Scenario().current
-    assert cur.current_at(z, 5.0) == (0.0, 0.0)
+    assert ocean.current_at(z, 5.0) == (0.0, 0.0)
     with pytest.raises(ParameterError, match='not both'):
         Scenario().with_values({'current.x': 0.1, 'current.speed': 0.1})
     with pytest.raises(ParameterError, match='hysteresis'):
@@ -556,3 +557,4 @@ def test_lead_limit_closes_at_its_speed(lead):
             assert top < want * 1.01
         else:
             assert top > 2.0
+

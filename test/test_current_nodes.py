@@ -9,9 +9,9 @@ once: the node not publishing docking/current fails the topic check.
 
 from auv_docking.bags.reader import read_topics
 from auv_docking.config import load_scenario
-from auv_docking.core.current import current_at
-from auv_docking.core.simulate import simulate
-from auv_docking.core.vehicle import rk4_plant
+from auv_docking.core.models.ocean import current_at
+from auv_docking.core.models.vehicle import rk4_plant
+from auv_docking.core.sim.simulate import simulate
 from auv_docking.harness import run_scenario
 from auv_docking.nodes.plant_simulator import PlantSimulator
 import numpy as np

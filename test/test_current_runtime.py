@@ -11,20 +11,21 @@ import copy
 import math
 
 from auv_docking.config import load_scenario
-from auv_docking.core import controller
-from auv_docking.core import current as cur
+from auv_docking.core.laws import current as cur
+from auv_docking.core.laws.supervisor import Stage
+from auv_docking.core.models import ocean
+from auv_docking.core.models.usbl import measure
+from auv_docking.core.onboard import controller
+from auv_docking.core.onboard.runtime import ControllerRuntime
 from auv_docking.core.params import Current
-from auv_docking.core.runtime import ControllerRuntime
-from auv_docking.core.simulate import COL, rk4_plant, simulate, STAGE_CODE
-from auv_docking.core.supervisor import Stage
-from auv_docking.core.usbl import measure
+from auv_docking.core.sim.simulate import COL, rk4_plant, simulate, STAGE_CODE
 from auv_docking.harness import LOCKSTEP, write_params_file
 import numpy as np
 import pytest
 import yaml
 
 ZOH = ('sim.continuous=false', 'sim.control_rate_hz=10', 'estimator.enabled=true')
-CONTINUOUS = ('estimator.enabled=true',)  # core.loop, what the batch kernel runs
+CONTINUOUS = ('estimator.enabled=true',)  # core.sim.loop, what the batch kernel runs
 
 
 def crossings(log, s) -> int:
@@ -49,7 +50,7 @@ def test_cross_current_docks_with_estimate(mode):
 
     The onboard estimate (station frame) is within 0.01 m/s of the truth from the
     switch on; without the estimator the same run ends 3 cm aside (measured), in both
-    the ZOH runtime and the continuous loop (core.loop; broken on purpose once: the
+    the ZOH runtime and the continuous loop (core.sim.loop; broken on purpose once: the
     loop's laws fed c_b = 0, the continuous case failed on l_y).
     """
     s = load_scenario('anywhere.yaml', mode + ('current.speed=0.15',
@@ -102,7 +103,7 @@ def test_hold_time_delays_the_resume(mode):
     (resumed at 284.6 s), the loop's latest-decline time never set (t_held = t: resumed
     at 300 s), the controller's t_declined not stored.
     """
-    from auv_docking.core.batch import simulate_batch
+    from auv_docking.core.sim.batch import simulate_batch
     s = load_scenario('anywhere.yaml', mode + (
         'current.speed=0.3', 'current.direction_deg=0', 'current.rotation_rate=12',
         'estimator.hold_time=300', 'sim.t_max=340'))
@@ -150,7 +151,7 @@ def test_controller_never_reads_current():
             if cs.sup.stage == Stage.DOCKED:
                 break
             for i in range(10):
-                x = rk4_plant(x, out.tau, dt / 10, s, cur.current_at(s.current, t))
+                x = rk4_plant(x, out.tau, dt / 10, s, ocean.current_at(s.current, t))
         assert (Stage.DOCKED if speed < 0.2 else Stage.DECLINED) in stages
     assert ControllerRuntime(s).s.current == Current()
 
@@ -203,7 +204,7 @@ def test_batch_kernel_matches_simulate(over):
     """
     The numba kernel runs the estimator, the laws and the decline as simulate() does.
 
-    Both are core.loop.run (continuous mode), compiled or not: the same stage, the same
+    Both are core.sim.loop.run (continuous mode), compiled or not: the same stage, the same
     events, the same final state to 1e-9 (compiled libm calls differ in the last bit).
     Broken on purpose once: loop.run not writing t_decline/min_range_declined (the
     declining case failed). 'guarded': 73 % of the limit with the crossing guard from
@@ -215,7 +216,7 @@ def test_batch_kernel_matches_simulate(over):
     in stage 2 at t_max. 'led': the lead limit at 5 cm, so that it acts (z6x at 5 cm
     over more than 100 steps, never above).
     """
-    from auv_docking.core.batch import simulate_batch
+    from auv_docking.core.sim.batch import simulate_batch
     s = load_scenario('anywhere.yaml', ('estimator.enabled=true', 'sim.t_max=400') + over)
     i = s.initial
     x0 = np.array([[i.x, i.y, math.radians(i.yaw_deg), i.u, i.v, i.w]])
@@ -225,7 +226,7 @@ def test_batch_kernel_matches_simulate(over):
     assert np.allclose(b['final'][0], r.log[-1, 1:7], rtol=0, atol=1e-9)
     assert b['t_end'][0] == pytest.approx(r.log[-1, 0], abs=1e-9)
     if 'estimator.guard_standoff=1.0' in over:  # the guard acted: l_xd above the profile
-        from auv_docking.core.stage2 import profile_at, profile_duration
+        from auv_docking.core.laws.stage2 import profile_at, profile_duration
         st2 = r.col('stage') == STAGE_CODE[Stage.STAGE2]
         t, l_xd = r.col('t')[st2], r.col('l_xd')[st2]
         l0 = l_xd[0]  # the guard holds off only within guard_standoff of the baseline
@@ -268,12 +269,12 @@ def stage2_terms_both(s, x):
     Return (l_x, loop's law terms, controller's Stage2Terms) at plant state x in stage 2.
 
     The profile from 20 m at 0 s over 100 s, seen at 200 s (l_xd = 0), the vehicle at
-    rest: core.loop's law with the current and the onboard controller's, on the fixes.
+    rest: core.sim.loop's law with the current and the onboard controller's, on the fixes.
     """
     from dataclasses import replace
-    from auv_docking.core import loop
-    from auv_docking.core.stage2 import distances, Profile
-    from auv_docking.core.usbl import Measurement, transponders_body
+    from auv_docking.core.sim import loop
+    from auv_docking.core.laws.stage2 import distances, Profile
+    from auv_docking.core.models.usbl import Measurement, transponders_body
     t_l, t_r = transponders_body((x[0], x[1]), x[2], s.station)
     m = Measurement(t_l, t_r, 0.0, 0.0, 0.0)
     X = loop.initial_state(x, s, None, loop.workspace(s)[0])
@@ -287,7 +288,7 @@ def stage2_terms_both(s, x):
 
 def test_crossing_guard_wired_in_loop_and_controller():
     """
-    Both stage-2 laws with the current (core.loop and the onboard controller) use the guard.
+    Both stage-2 laws with the current (core.sim.loop and the onboard controller) use the guard.
 
     The vehicle 0.5 m aside, 0.4 m ahead of the baseline, the profile over (l_xd = 0),
     guard_standoff 1 m: the continuous loop's law logs l_xd = 1 m and its z6x and the
@@ -305,7 +306,7 @@ def test_crossing_guard_wired_in_loop_and_controller():
 
 def test_lead_limit_wired_in_loop_and_controller():
     """
-    Both stage-2 laws with the current (core.loop and the onboard controller) bound the lead.
+    Both stage-2 laws with the current (core.sim.loop and the onboard controller) bound the lead.
 
     The vehicle 6 m out on the approach, the profile over (l_xd = 0), lead_limit 0.4 m:
     the loop's law logs l_xd = l_x - 0.4 m and z6x = 0.4 m, the controller's z6x is
@@ -323,7 +324,7 @@ def test_lead_limit_wired_in_loop_and_controller():
 
 def test_hold_heading_wired_in_loop_and_controller():
     """
-    Both declined laws (core.loop and the onboard controller) turn the hold by the same rule.
+    Both declined laws (core.sim.loop and the onboard controller) turn the hold by the same rule.
 
     Declined 40 m out, the estimate 0.3 m/s across the approach: with hold_sway_ratio
     0.7 the loop's and the controller's commands are equal (one helper,
@@ -331,8 +332,8 @@ def test_hold_heading_wired_in_loop_and_controller():
     on purpose once: the loop's law with r = 0 (its yaw command stayed that of 0).
     """
     from dataclasses import replace
-    from auv_docking.core import loop
-    from auv_docking.core.usbl import Measurement, transponders_body
+    from auv_docking.core.sim import loop
+    from auv_docking.core.models.usbl import Measurement, transponders_body
     taus = {}
     for ratio in (0.0, 0.7):
         s = load_scenario('anywhere.yaml', CONTINUOUS + (f'estimator.hold_sway_ratio={ratio}',))

@@ -9,9 +9,9 @@ records the stamp of a rejected future twist as its latest input; without the
 max_stamp_ahead <= timeouts check the last test fails.
 """
 
-from auv_docking.core import fixes
+from auv_docking.core.models import fixes
+from auv_docking.core.onboard.runtime import ControllerRuntime, SAFE_WRENCH
 from auv_docking.core.params import Scenario
-from auv_docking.core.runtime import ControllerRuntime, SAFE_WRENCH
 import pytest
 
 PAPER = Scenario()

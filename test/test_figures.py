@@ -4,10 +4,10 @@ import math
 
 from auv_docking import plots
 from auv_docking.config import load_scenario
-from auv_docking.core import scene
+from auv_docking.core.models import scene
+from auv_docking.core.models.usbl import transponders_body
 from auv_docking.core.params import Station
-from auv_docking.core.simulate import COLS, simulate
-from auv_docking.core.usbl import transponders_body
+from auv_docking.core.sim.simulate import COLS, simulate
 import numpy as np
 from PIL import Image
 import pytest

@@ -5,9 +5,9 @@ import random
 
 from auv_docking.bags.reader import read_topics
 from auv_docking.config import load_scenario
-from auv_docking.core import scene
+from auv_docking.core.models import scene
+from auv_docking.core.models.usbl import Measurement, transponders_body
 from auv_docking.core.params import Scenario
-from auv_docking.core.usbl import Measurement, transponders_body
 from auv_docking.harness import run_scenario
 from auv_docking.nodes.docking_controller import DockingController
 from auv_docking.ros import qos

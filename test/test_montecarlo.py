@@ -6,11 +6,11 @@ import math
 from pathlib import Path
 
 from auv_docking.config import load_scenario
-from auv_docking.core import batch
-from auv_docking.core.batch import simulate_batch
-from auv_docking.core.campaign import run_campaign, sample_starts, summarize
 from auv_docking.core.jit import CODES
-from auv_docking.core.simulate import simulate
+from auv_docking.core.sim import batch
+from auv_docking.core.sim.batch import simulate_batch
+from auv_docking.core.sim.campaign import run_campaign, sample_starts, summarize
+from auv_docking.core.sim.simulate import simulate
 from auv_docking.tools import montecarlo
 import numpy as np
 import pytest
@@ -39,21 +39,25 @@ def test_batch_matches_simulate(cfg, sets):
     for key, ref in (('t_switch', r.t_switch), ('t_dock', r.t_dock)):
         if ref is None:
             assert math.isnan(b[key][0])
-        else:  # one source (core.loop.run); compiled libm calls differ in the last bit
+        else:  # one source (core.sim.loop.run); compiled libm calls differ in the last bit
             assert b[key][0] == pytest.approx(ref, abs=1e-9)
     assert b['t_end'][0] == pytest.approx(r.log[-1, 0], abs=1e-9)
     np.testing.assert_allclose(b['final'][0], r.log[-1, 1:7], atol=1e-9)
 
 
 def _core_imports(name, seen):
-    """Add to seen the core modules that core/<name>.py imports, transitively."""
+    """Add to seen the core modules (paths below core/) that core/<name>.py imports."""
     seen.add(name)
+    here = name.split('/')[:-1]
     tree = ast.parse((CORE / f'{name}.py').read_text())
     for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.level == 1:
-            names = [node.module] if node.module else [a.name for a in node.names]
-            for m in names:
-                if m not in seen:
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = here[:len(here) - (node.level - 1)]
+            pkg = base + (node.module.split('.') if node.module else [])
+            mods = ['/'.join(pkg)] if node.module else ['/'.join(pkg + [a.name])
+                                                        for a in node.names]
+            for m in mods:
+                if (CORE / f'{m}.py').exists() and m not in seen:
                     _core_imports(m, seen)
     return seen
 
@@ -64,12 +68,12 @@ def test_estimator_flag_is_compiled_in():
 
     jit.as_tuple gives an enabled estimator a NamedTuple type of its own, so numba
     compiles a kernel for each value and jit.is_enabled is a constant in each: the
-    kernel without the estimator has none of its code (core.loop), nor its 4 states.
+    kernel without the estimator has none of its code (core.sim.loop), nor its 4 states.
     Shown here: compiled, a tuple of the enabled type whose field says False reads True.
     Broken on purpose once: the overload returning section.enabled failed here.
     """
     from numba import njit
-    from auv_docking.core import loop
+    from auv_docking.core.sim import loop
     from auv_docking.core.jit import as_tuple, EstimatorOnT, EstimatorT, is_enabled
     s_on, s_off = load_scenario('currents.yaml', []), load_scenario('anywhere_noisy.yaml', [])
     on, off = as_tuple(s_on).estimator, as_tuple(s_off).estimator
@@ -129,7 +133,7 @@ def test_kernel_cache_key_covers_its_sources():
     campaigns would silently run the old compiled code. Broken on purpose once (removing
     'supervisor' from SOURCES): this test failed.
     """
-    need = _core_imports('loop', set()) | {'batch'}
+    need = _core_imports('sim/loop', set()) | {'sim/batch'}
     assert need <= set(batch.SOURCES), sorted(need - set(batch.SOURCES))
 
 

@@ -159,9 +159,9 @@ def test_no_command_while_idle_then_commands_after_start():
 
 def test_error_vector_matches_its_names():
     """Check docking/errors values line up with ERROR_NAMES in both stages."""
-    from auv_docking.core import controller
+    from auv_docking.core.onboard import controller
     from auv_docking.core.params import Scenario
-    from auv_docking.core.usbl import Measurement
+    from auv_docking.core.models.usbl import Measurement
     from auv_docking.nodes.docking_controller import ERROR_NAMES, error_values
     s = Scenario()
     cs = controller.initial_state(s, started=True)
@@ -189,7 +189,7 @@ def test_lockstep_steps_once_on_complete_inputs_before_or_at_the_marker():
     watchdog resent the step) resends the command. The commands are those of the
     runtime fed each step's inputs.
     """
-    from auv_docking.core.runtime import ControllerRuntime
+    from auv_docking.core.onboard.runtime import ControllerRuntime
     from auv_docking.ros import cdr, convert
     from std_msgs.msg import Header
     with ros_graph() as (ctx, add):

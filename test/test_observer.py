@@ -1,16 +1,17 @@
-"""The station observer (core.observer) and the hand-over rules of mode anywhere."""
+"""The station observer (core.laws.observer) and the hand-over rules of mode anywhere."""
 
 import math
 
 from auv_docking.config import load_scenario
-from auv_docking.core import controller, observer
-from auv_docking.core.batch import simulate_batch
-from auv_docking.core.campaign import sample_starts
 from auv_docking.core.geometry import wrap_angle
+from auv_docking.core.laws import observer
+from auv_docking.core.laws.stage1 import alpha_1
+from auv_docking.core.models.usbl import measure, Measurement, transponders_body
+from auv_docking.core.onboard import controller
 from auv_docking.core.params import ParameterError
-from auv_docking.core.simulate import COL, simulate
-from auv_docking.core.stage1 import alpha_1
-from auv_docking.core.usbl import measure, Measurement, transponders_body
+from auv_docking.core.sim.batch import simulate_batch
+from auv_docking.core.sim.campaign import sample_starts
+from auv_docking.core.sim.simulate import COL, simulate
 import numpy as np
 import pytest
 
@@ -84,7 +85,7 @@ def test_discrete_step_is_exact_and_contracts_by_exp_minus_k_h():
     p0, psi0 = (40.0, -30.0), 0.3
 
     def meas(t):  # constant body velocity: a circular arc
-        from auv_docking.core.fixes import propagate
+        from auv_docking.core.models.fixes import propagate
         t_l, t_r = transponders_body(p0, psi0, s.station)
         return Measurement(propagate(t_l, t, *vel), propagate(t_r, t, *vel), *vel)
     o = observer.from_fixes(*meas(0.0)[:2])

@@ -45,7 +45,7 @@ def test_a_stalled_step_is_resent_by_the_watchdog_and_a_command_moves_on():
         wait_until(lambda: plant.twist_pub.get_subscription_count() >= 2
                    and cmd.get_subscription_count() >= 1
                    and state.get_subscription_count() >= 1, 10.0, 'matched')
-        from auv_docking.core.supervisor import Stage
+        from auv_docking.core.laws.supervisor import Stage
         state.publish(convert.state_msg(Stage.STAGE1, 'started', {}))
         wait_until(lambda: len(seen) >= 1, 10.0, 'step 0 twist')
         wait_until(lambda: len(seen) >= 2, 10.0, 'step 0 resent')

@@ -4,14 +4,14 @@ import math
 import random
 
 from auv_docking.config import load_scenario
-from auv_docking.core.fixes import FixTracker, propagate
 from auv_docking.core.geometry import world_to_body
+from auv_docking.core.laws.supervisor import ACTIVE, Stage
+from auv_docking.core.models.fixes import FixTracker, propagate
+from auv_docking.core.models.usbl import transponders_body
+from auv_docking.core.models.usbl_sim import UsblSimulator
+from auv_docking.core.onboard.runtime import ControllerRuntime, SAFE_WRENCH
 from auv_docking.core.params import ParameterError, Scenario
-from auv_docking.core.runtime import ControllerRuntime, SAFE_WRENCH
-from auv_docking.core.simulate import simulate
-from auv_docking.core.supervisor import ACTIVE, Stage
-from auv_docking.core.usbl import transponders_body
-from auv_docking.core.usbl_sim import UsblSimulator
+from auv_docking.core.sim.simulate import simulate
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest

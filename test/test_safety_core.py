@@ -9,13 +9,13 @@ the QoS rules), with expected values worked out by hand in the test.
 
 import math
 
-from auv_docking.core import actuation
-from auv_docking.core.fixes import FixTracker
+from auv_docking.core.laws import actuation
+from auv_docking.core.laws.supervisor import Stage
+from auv_docking.core.models.fixes import FixTracker
+from auv_docking.core.models.usbl import measure
+from auv_docking.core.models.vehicle import dynamics
+from auv_docking.core.onboard.runtime import ControllerRuntime, SAFE_WRENCH
 from auv_docking.core.params import Scenario
-from auv_docking.core.runtime import ControllerRuntime, SAFE_WRENCH
-from auv_docking.core.supervisor import Stage
-from auv_docking.core.usbl import measure
-from auv_docking.core.vehicle import dynamics
 import pytest
 
 PAPER = Scenario()
@@ -46,7 +46,7 @@ def body_fixes(x, y, psi=0.0):
     return body(*PAPER.station.t_l), body(*PAPER.station.t_r)
 
 
-# ----- fix tracking (core/fixes.py) -------------------------------------------------
+# ----- fix tracking (core/models/fixes.py) -------------------------------------------------
 
 def still_tracker(**usbl):
     """Return a FixTracker on a vehicle at rest, with the given usbl parameters."""
@@ -133,7 +133,7 @@ def test_fix_gain_one_takes_the_fix_as_it_is():
     assert tr.tracks['left'].p == (0.3, -1.5)
 
 
-# ----- stage-2 overshoot (core/runtime.py) -------------------------------------------
+# ----- stage-2 overshoot (core/onboard/runtime.py) -------------------------------------------
 
 def in_stage2(margin=1.0, hold=0.5):
     """Return a runtime switched to stage 2 at t = 0 (the dock 1 m ahead)."""
@@ -167,7 +167,7 @@ AHEAD = (0.3, 3.0, -math.pi / 2)  # l_x = +3 m
 
 def test_overshoot_geometry_is_what_the_tests_below_assume():
     """Check the poses give the l_x, l_y their names say (Sec. 3.2 distances)."""
-    from auv_docking.core.stage2 import distances
+    from auv_docking.core.laws.stage2 import distances
     for pose, (lx, ly) in ((BEHIND_ON_AXIS, (-3.0, -0.3)), (BEHIND_IN_WIDTH, (-3.0, 1.8)),
                            (BEHIND_ASIDE, (-3.0, -2.5)), (AHEAD, (3.0, -0.3))):
         assert distances(*body_fixes(*pose)) == pytest.approx((lx, ly), abs=1e-9)
@@ -230,7 +230,7 @@ def test_overshoot_margin_zero_is_off_and_within_the_margin_is_no_overshoot():
         assert rt.stage == Stage.STAGE2, margin
 
 
-# ----- input limits and the numerical fault (core/runtime.py) ------------------------
+# ----- input limits and the numerical fault (core/onboard/runtime.py) ------------------------
 
 GOOD = body_fixes(30.0, -60.0, 1.2)
 
@@ -301,7 +301,7 @@ def test_a_non_finite_law_output_is_the_numerical_fault_never_sent():
     assert rt.step(0.2, 0.01).faults == ()
 
 
-# ----- actuation (core/actuation.py) --------------------------------------------------
+# ----- actuation (core/laws/actuation.py) --------------------------------------------------
 
 ACT = PAPER.actuation  # limits 500 N, 100 N, 1500 N m
 
@@ -380,7 +380,7 @@ def test_filter_then_saturate_keeps_the_limit_after_the_command_drops():
         500.0 - 100.0 * (1.0 - math.exp(-0.1)), rel=1e-3)
 
 
-# ----- the measurement model with a current (core/usbl.py, core/vehicle.py) ----------
+# ----- the measurement model with a current (core/models/usbl.py, core/models/vehicle.py) -----
 
 @pytest.mark.parametrize('psi', [0.0, 0.7, -2.2])
 def test_current_enters_the_measured_velocity_over_ground(psi):
@@ -529,7 +529,7 @@ def test_qos_records_round_trip_between_rclpy_and_rosbags():
     assert rclpy_qos(rec._replace(depth=0)).depth == 1  # KEEP_ALL records depth 0
 
 
-# ----- the supervisor (core/supervisor.py) ---------------------------------------------
+# ----- the supervisor (core/laws/supervisor.py) ---------------------------------------------
 
 def test_supervisor_switches_once_docks_and_aborts_only_while_running():
     """
@@ -542,7 +542,7 @@ def test_supervisor_switches_once_docks_and_aborts_only_while_running():
     the test failed; `<=` of the switch turned into `<`: the switch at exactly 25 m
     did not happen.
     """
-    from auv_docking.core import supervisor as sup
+    from auv_docking.core.laws import supervisor as sup
     p = PAPER.supervisor
     s0 = sup.SupervisorState()
     assert s0.stage == Stage.IDLE and s0.t_start is None
@@ -570,7 +570,7 @@ def test_supervisor_switches_once_docks_and_aborts_only_while_running():
     assert (h1.stage, h1.t_handover, h1.reason) == (Stage.STAGE1, 4.0, 'ready')
     assert sup.hand_over(s1, 4.0, 'no') == s1 and sup.hand_over(h1, 5.0, 'no') == h1
     assert sup.step(h, 0.1, 5.0, p) == h  # homing ends by hand-over only
-    # declined (core.current): from homing or stage 1 only, resumes the stage it left
+    # declined (core.laws.current): from homing or stage 1 only, resumes the stage it left
     dc = sup.decline(s1, 12.0, 'current')
     assert (dc.stage, dc.reason) == (Stage.DECLINED, 'current')
     assert sup.decline(s2, 12.0, 'no') == s2 and sup.resume(s1, Stage.HOMING, 1.0, 'no') == s1

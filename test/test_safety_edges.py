@@ -10,17 +10,17 @@ Only public entry points are used.
 
 import math
 
-from auv_docking.core import controller
-from auv_docking.core.fixes import FixTracker, propagate
+from auv_docking.core.laws.supervisor import Stage
+from auv_docking.core.models.fixes import FixTracker, propagate
+from auv_docking.core.models.usbl import Measurement
+from auv_docking.core.onboard import controller
+from auv_docking.core.onboard.runtime import ControllerRuntime
 from auv_docking.core.params import Current
-from auv_docking.core.runtime import ControllerRuntime
-from auv_docking.core.supervisor import Stage
-from auv_docking.core.usbl import Measurement
 import pytest
 from test_safety_core import BASE, body_fixes, feed, PAPER, started, still_tracker
 
 # Body-frame fixes (a, b + 1), (a, b - 1) of the paper's station (L_t = 2 m) give exactly
-# l_x = a, l_y = b (core.stage2.distances: l_x = (t_l,y t_r,x - t_l,x t_r,y) / L_t,
+# l_x = a, l_y = b (core.laws.stage2.distances: l_x = (t_l,y t_r,x - t_l,x t_r,y) / L_t,
 # l_y = (|t_l|^2 - |t_r|^2) / (2 L_t)), in binary floating point too for these values.
 
 
@@ -269,7 +269,7 @@ def test_stage_codes_are_distinct_and_round_trip():
     on: any constant of `range(8)` changed (the unpacking raises), two stages given
     one code.
     """
-    from auv_docking.core import supervisor as sup
+    from auv_docking.core.laws import supervisor as sup
     assert sorted(sup.STAGE_CODE.values()) == list(range(len(Stage)))
     assert all(sup.STAGE_OF[sup.STAGE_CODE[s]] is s for s in Stage)
     assert (sup.IDLE, sup.STAGE1, sup.STAGE2, sup.DOCKED, sup.DECLINED) == (0, 1, 2, 3, 7)
@@ -284,7 +284,7 @@ def test_supervisor_switch_codes_and_thresholds():
     Fails on: `code == STAGE1` -> `!=`, `range_m <= p.switch_range` -> `<`, the
     dock's `<=` -> `<`, `and` -> `or` in either, threshold's `==` -> `!=`.
     """
-    from auv_docking.core import supervisor as sup
+    from auv_docking.core.laws import supervisor as sup
     p = PAPER.supervisor  # switch 25 m, dock 0.5 m
     assert sup.switch(sup.STAGE1, 25.0, p) == sup.STAGE2
     assert sup.switch(sup.STAGE1, 25.0 + 1e-9, p) == sup.STAGE1
@@ -306,7 +306,7 @@ def test_supervisor_homing_side_follows_the_fixes_while_settling_then_stays():
     while settling. Fails on: `side == 0.0 or settling` -> `and`, `not settling`
     dropped, the side kept while settling.
     """
-    from auv_docking.core import supervisor as sup
+    from auv_docking.core.laws import supervisor as sup
     ap = PAPER.approach
     left_side = body_fixes(-5.0, 30.0)  # x < 0: l_y = -x > 0: side +1
     right_side = body_fixes(5.0, 30.0)  # side -1
@@ -341,7 +341,7 @@ def test_supervisor_crosses_is_a_segment_intersection(t_l, t_r):
     `0.0 <= f <= 1.0` -> `<`.
     """
     import numpy as np
-    from auv_docking.core import supervisor as sup
+    from auv_docking.core.laws import supervisor as sup
     station = PAPER.with_values({'station.t_l': list(t_l), 'station.t_r': list(t_r)}).station
     rng = np.random.default_rng(17)
     n = [0, 0]
@@ -486,7 +486,7 @@ def test_usbl_station_vectors_of_a_skewed_station():
     I_d = S(1)(t_l - t_r) / L_t = (6, 1.5) / L_t. Fails on: each sign, factor and index
     of baseline(), dock_position(), direction_of_arrival().
     """
-    from auv_docking.core import usbl
+    from auv_docking.core.models import usbl
     st = SKEWED.station
     L_t = math.sqrt(38.25)
     assert usbl.baseline(st) == pytest.approx(L_t, rel=1e-15)
@@ -500,7 +500,7 @@ def test_usbl_range_to_dock_and_coincident_fixes():
 
     Fails on: each operator of range_to_dock(); the raise removed; `n == 0.0` -> `1.0`.
     """
-    from auv_docking.core import usbl
+    from auv_docking.core.models import usbl
     assert usbl.range_to_dock((3.0, 4.0), (5.0, 6.0)) == math.sqrt(41.0)
     t_s, d = usbl.to_single((2.0, 0.5), (2.0, -0.5))
     assert t_s == (2.0, 0.0) and d == (-1.0, 0.0)  # S(1)(0, 1)
@@ -515,7 +515,7 @@ def test_usbl_measure_is_the_world_to_body_transform_of_the_pose():
     Fails on: `(x[0], x[1])` read with an index changed; the default t = 0.0 of a tidal
     current -> 1.0 (measure(x, s) must be measure(x, s, None, 0.0)).
     """
-    from auv_docking.core.usbl import measure
+    from auv_docking.core.models.usbl import measure
     x = (-30.0, 20.0, 0.4, 1.0, 0.2, 0.05)
     m = measure(x, PAPER)
     c, s = math.cos(0.4), math.sin(0.4)
@@ -537,7 +537,7 @@ def test_usbl_noise_enters_each_column_where_it_belongs():
     Fails on: a column index (N_TL ... N_W or a +1) changed, a sign flipped, a line
     of the noise removed.
     """
-    from auv_docking.core.usbl import measure
+    from auv_docking.core.models.usbl import measure
     x = (-30.0, 20.0, 0.4, 1.0, 0.2, 0.05)
     a, b = measure(x, PAPER), measure(x, PAPER, NZ)
     assert b.t_l == pytest.approx((a.t_l[0] + 0.1, a.t_l[1] + 0.2), rel=1e-14)
@@ -553,7 +553,7 @@ def test_usbl_suite_noise_is_on_t_s_and_the_heading():
     with S(1) d = (-d_y, d_x). Fails on: the t_s noise or the heading noise removed
     or its sign flipped, from_single() not used, a column index changed.
     """
-    from auv_docking.core.usbl import measure
+    from auv_docking.core.models.usbl import measure
     s = PAPER.with_values({'station.suite': 'transponder_and_direction'})
     x = (-30.0, 20.0, 0.4, 1.0, 0.2, 0.05)
     clean, m = measure(x, PAPER), measure(x, s, NZ)
@@ -574,7 +574,7 @@ def test_usbl_noise_is_held_per_sample_and_covers_t_max():
     time past it gets the last row. Fails on: each operator and constant of
     noise_row's index; noise_table's `+ 2` -> `- 2`.
     """
-    from auv_docking.core.usbl import noise_row, noise_table
+    from auv_docking.core.models.usbl import noise_row, noise_table
     nz = PAPER.with_values({'noise.enabled': True, 'noise.rate_hz': 10.0}).noise
     table = noise_table(nz, 10.0)
     assert table.shape[1] == 8 and not (table[:, :4] == 0.0).any()
@@ -603,8 +603,8 @@ def test_declin_update_declines_outside_the_hold_range_and_resumes_what_it_left(
     the hold point not taken or not kept, the settle time ignored, `t_run <
     settle_time` -> `<=`.
     """
-    from auv_docking.core import current as cur
-    from auv_docking.core import supervisor as sup
+    from auv_docking.core.laws import current as cur
+    from auv_docking.core.laws import supervisor as sup
     e, v = EST.estimator, 0.2
     t_l, t_r = fixes_at(35.0, 0.0)  # exactly 35 m ahead
     hold = cur.hold_point(t_l, t_r, 35.0)
@@ -646,7 +646,7 @@ def started_with_current(stage_from, c_x, t_start=0.0):
     s = EST if stage_from == Stage.STAGE1 else EST.with_values({'approach.mode': 'anywhere'})
     cs = controller.initial_state(s, started=True)
     assert cs.sup.stage == stage_from
-    from auv_docking.core import current as cur
+    from auv_docking.core.laws import current as cur
     cs = replace(cs, cur=cur.Memory(40.0, cur.Estimate(1.0, 0.0, c_x, 0.0), (1.0, 0.0, 0.0, 0.0),
                                     t_start, c_x))
     return cs, s
@@ -664,7 +664,7 @@ def test_declin_step_declines_with_the_reason_and_resumes_the_stage_it_left(stag
     `declined_from`, `t - cs.cur.t_start` -> `+` (t_start 30 s: 10 s run, still settling).
     """
     from dataclasses import replace
-    from auv_docking.core import current as cur
+    from auv_docking.core.laws import current as cur
     m = Measurement(*fixes_at(50.0, 0.0), 1.0, 0.0, 0.0)
     v_lim = cur.authority_limit(EST.vehicle, EST.actuation)
     cs, s = started_with_current(stage_from, 0.95 * v_lim + 1e-3)
@@ -693,7 +693,7 @@ def test_declin_step_gate_keeps_the_resume_average_and_says_why():
     stored at the decline (NaN), the gate's reason for a plain decline.
     """
     from dataclasses import replace
-    from auv_docking.core import current as cur
+    from auv_docking.core.laws import current as cur
     s0 = EST.with_values({'estimator.resume_filter': 120.0, 'estimator.commit_time': 75.0,
                           'estimator.resume_ratio': 0.92})
     m = Measurement(*fixes_at(40.0, 0.0), 1.0, 0.0, 0.0)
@@ -720,7 +720,7 @@ def test_declin_step_holds_hold_time_from_the_latest_decline():
     time kept (resumed at 450 s).
     """
     from dataclasses import replace
-    from auv_docking.core import current as cur
+    from auv_docking.core.laws import current as cur
     s0 = EST.with_values({'estimator.resume_filter': 120.0, 'estimator.hold_time': 120.0,
                           'estimator.resume_ratio': 0.92})
     m = Measurement(*fixes_at(50.0, 0.0), 1.0, 0.0, 0.0)
@@ -748,7 +748,7 @@ def test_declin_authority_limit_of_a_linear_sway_damping():
     Fails on: `veh.D_v > 0.0` -> `>=` (ZeroDivisionError at D_v = 0) and 0.0 -> 1.0
     (inf at D_v = 0.5).
     """
-    from auv_docking.core.current import authority_limit
+    from auv_docking.core.laws.current import authority_limit
     for d_v, want in ((346.0, 100.0 / 346.0), (0.5, 200.0), (0.0, math.inf)):
         veh = PAPER.with_values({'vehicle.D_vv': 0.0, 'vehicle.D_v': d_v}).vehicle
         assert authority_limit(veh, PAPER.actuation) == want

@@ -8,7 +8,7 @@ import sys
 
 from auv_docking.bags.reader import read_topics
 from auv_docking.config import load_scenario
-from auv_docking.core.simulate import simulate
+from auv_docking.core.sim.simulate import simulate
 from auv_docking.harness import GRAPH_TOPICS, run_scenario
 import pytest
 from ros_util import next_domain_id, wait_until

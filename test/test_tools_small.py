@@ -99,7 +99,8 @@ def test_replay_names_the_topics_without_subscribers(tmp_path, capsys):
 
 def test_montecarlo_says_when_it_compiles(monkeypatch, capsys):
     """Check docking_montecarlo says so before a cold kernel compile, and not when cached."""
-    from auv_docking.core import batch, campaign
+    from auv_docking.core.sim import batch
+    from auv_docking.core.sim import campaign
 
     class Stop(Exception):
         pass
@@ -121,7 +122,7 @@ def test_kernel_cached_looks_in_numba_cache(monkeypatch, tmp_path):
     numba's own setting is the user's again after the import (empty by default): the
     check globbed that, the working folder, and said "compiling" before every campaign.
     """
-    from auv_docking.core import batch
+    from auv_docking.core.sim import batch
     assert batch.KERNEL_CACHE_DIR and batch.KERNEL_CACHE_DIR != batch.numba_config.CACHE_DIR
     monkeypatch.setattr(batch, 'KERNEL_CACHE_DIR', str(tmp_path))
     assert not batch.kernel_cached()

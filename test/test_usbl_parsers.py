@@ -2,7 +2,7 @@
 
 import math
 
-from auv_docking.core.usbl import from_single
+from auv_docking.core.models.usbl import from_single
 from auv_docking.drivers import frames
 from auv_docking.drivers.fix import REASONS, Rejection, UsblFix
 from auv_docking.drivers.frames import Mounting
@@ -327,7 +327,7 @@ def test_wrap_and_compass():
 def test_single_transponder_suite_puts_t_l_on_the_left(yaw, d_i):
     # The vehicle faces the station straight ahead (10 m); d_I points from the
     # station back towards the vehicle. Then t_l is on the left, t_r on the right
-    # (core.usbl.from_single, Sec. 2.3, with the body direction d = R(yaw)^T d_I).
+    # (core.models.usbl.from_single, Sec. 2.3, with the body direction d = R(yaw)^T d_I).
     c, s = math.cos(yaw), math.sin(yaw)
     d = (c * d_i[0] + s * d_i[1], -s * d_i[0] + c * d_i[1])
     t_l, t_r = from_single((10.0, 0.0), d, 2.0)

@@ -2,7 +2,7 @@
 Offline evaluation: the controller core over a bag's fixes and velocities, no DDS.
 
 The node's step is reproduced: every usbl/left, usbl/right and nav/twist message goes
-into the same onboard runtime the node runs (core.runtime: checks, fix tracking, safe
+into the same onboard runtime the node runs (core.onboard.runtime: checks, fix tracking, safe
 states), and at every recorded cmd/wrench stamp (one per control step; a resent step
 has the stamp of the last one and is skipped, as the node does) it steps, with dt from
 the previous step as in `nodes/docking_controller.py`. "Available" is by
@@ -22,8 +22,8 @@ from . import cdr
 from .cdr import DOUBLES, stamped_values
 from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
-from ..core.runtime import ControllerRuntime
-from ..core.supervisor import ACTIVE, STAGE_CODE, start
+from ..core.laws.supervisor import ACTIVE, STAGE_CODE, start
+from ..core.onboard.runtime import ControllerRuntime
 
 #: what evaluation reads: role -> (topic name, type)
 INPUTS = {'left': ('usbl/left', 'geometry_msgs/msg/PointStamped'),
@@ -225,7 +225,7 @@ def _events(inp: Inputs, block: int = 1 << 16):
 
 
 def evaluate(inp: Inputs, s, t_start=None, homing=None) -> Evaluation:
-    """Run the onboard runtime (core.runtime) over inp, stepping at every recorded step."""
+    """Run the onboard runtime (core.onboard.runtime) over inp, stepping at every recorded step."""
     period = 1.0 / s.sim.control_rate_hz  # [s]
     cmd = inp.series['cmd']
     k_step = _steps(cmd)

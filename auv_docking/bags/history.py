@@ -1,5 +1,5 @@
 """
-A bag's docking history as named columns (those of core.simulate.COLS) on one time base.
+A bag's docking history as named columns (those of core.sim.simulate.COLS) on one time base.
 
 Columns come from sim/odom (ground truth: x, y, psi, u, v, w), nav/twist (u, v, w when
 there is no ground truth), cmd/wrench (tau_*), docking/errors (every named value) and
@@ -7,7 +7,7 @@ docking/state (t_switch, t_dock). Without sim/odom (a sea trial), the pose relat
 the station is recovered from the two fixes: psi = angle(I_delta) - angle(delta) and
 p = I_t_s - R(psi) t_s, where the fixes are paired by stamp, never by position in a
 list: at each fix stamp the other side's latest fix is carried to that stamp with the
-recorded body velocities, as the controller does (core.fixes), if it is at most
+recorded body velocities, as the controller does (core.models.fixes), if it is at most
 `max_age_s` old; without nav/twist only fixes within `tol_s` of each other pair.
 
 The bag is streamed once; the stamped types are decoded from their CDR bytes, and a
@@ -25,9 +25,9 @@ import numpy as np
 from .cdr import batch_values, fast_unpacker
 from .msgtypes import typestore
 from .reader import BagError, matches, open_reader, reading
-from ..core.fixes import propagate
 from ..core.geometry import yaw_of_quaternion
-from ..core.scene import pose_from_fixes
+from ..core.models.fixes import propagate
+from ..core.models.scene import pose_from_fixes
 from ..ros import cdr
 
 _Station = namedtuple('_Station', 't_l t_r')  # the two points scene.pose_from_fixes reads
@@ -59,7 +59,7 @@ def carry(p, t0: float, t1: float, tv, vel):
     Return body position p [m] of a world-fixed point at t0 carried to t1 >= t0 [s].
 
     The velocities vel[k] = (u, v, w) hold from tv[k] to tv[k+1] (before the first
-    sample: the first), as in core.fixes.FixTracker.carry.
+    sample: the first), as in core.models.fixes.FixTracker.carry.
     """
     if len(tv) == 0 or t1 <= t0:
         return p

@@ -4,8 +4,8 @@ Compile the core's law source with numba, and pass parameters to compiled code.
 `jitable` marks a pure function (math, tuples, NamedTuples only) that stays an ordinary
 Python function when called from Python, so `simulate` and the ROS node run exactly the
 source as written, and is compiled into any numba kernel that calls it (the batch
-simulator of `core.batch`); `jitable(inline='always')` inlines it at numba IR level,
-where a call would copy the scenario tuple (core.batch). Compiled code cannot take
+simulator of `core.sim.batch`); `jitable(inline='always')` inlines it at numba IR level,
+where a call would copy the scenario tuple (core.sim.batch). Compiled code cannot take
 frozen dataclasses: `as_tuple` turns a Scenario into nested NamedTuples with the same
 attribute names, so the law functions read `g.K1` or `s.station.t_l` alike in both
 worlds.
@@ -14,7 +14,7 @@ A section with an enabled type in `_ON` (the current estimator) reaches compiled
 with a NamedTuple type per value of its `enabled` flag, so `is_enabled` of it is a
 constant there: numba compiles a kernel for each value from the one source, and LLVM
 drops the code of the other value (the estimator off costs nothing in a campaign
-without it; core.loop). `specialise` goes further for a function with a version per
+without it; core.sim.loop). `specialise` goes further for a function with a version per
 value: only the chosen one is typed and compiled.
 
 Compiled, math.hypot of two floats is the libm `hypot` declared pure and speculatable

@@ -140,11 +140,11 @@ class Current:
     """
     Ocean current of the plant, world frame (paper's conclusion); zero by default.
 
-    The plant's truth only: the controller never reads it (core.current estimates it).
+    The plant's truth only: the controller never reads it (core.laws.current estimates it).
     Given as x/y or as speed and direction (towards which it flows, CCW from world x,
     the oceanographic convention), not both. A slowly varying (tidal) current turns
     at rotation_rate and its strength swings by strength_amplitude over strength_period:
-    V_c(t) = (1 + a sin(2 pi t / T)) R(r t) V_c(0) (core.current.current_at).
+    V_c(t) = (1 + a sin(2 pi t / T)) R(r t) V_c(0) (core.models.ocean.current_at).
     """
 
     x: float = param(0.0, 'm/s', 'world x component', lo=-5.0, hi=5.0)
@@ -162,7 +162,7 @@ class Current:
 @dataclass(frozen=True)
 class Estimator:
     """
-    Onboard current estimate, counteraction and safe decline (core.current); off = paper.
+    Onboard current estimate, counteraction and safe decline (core.models.ocean); off = paper.
 
     The controller's own: it estimates the current from its fixes, over-ground body
     velocities, the applied wrench and the vehicle model; it never reads `current.*`.

@@ -10,7 +10,7 @@ Suites (the scenario's ``station.suite``):
 - ``two_transponders``: the fix of ``left_id`` goes to left, ``right_id`` to right.
 - ``transponder_and_direction``: one transponder at the docking position t_s; with
   the station's known world direction of arrival I_d and the vehicle yaw at the
-  measurement time, d = R(yaw)^T I_d and ``core.usbl.from_single(t_s, d, L_t)``
+  measurement time, d = R(yaw)^T I_d and ``core.models.usbl.from_single(t_s, d, L_t)``
   gives both points. Their z is the measured transponder's z.
 """
 
@@ -19,7 +19,7 @@ import math
 from typing import NamedTuple
 
 from auv_docking.core.geometry import world_to_body
-from auv_docking.core.usbl import from_single
+from auv_docking.core.models.usbl import from_single
 from auv_docking.drivers.fix import UsblFix
 from auv_docking.drivers.frames import fix_to_base_link, Mounting
 from auv_docking.drivers.timing import ClockOffset, time_of_day_to_stamp

@@ -1,17 +1,17 @@
 """
 docking_controller: the two-stage docking law as a node.
 
-usbl/left, usbl/right, nav/twist -> core.runtime.ControllerRuntime (input checks, fix
+usbl/left, usbl/right, nav/twist -> core.onboard.runtime.ControllerRuntime (input checks, fix
 tracking, the law) -> cmd/wrench; publishes docking/state (latched), docking/errors and
 /diagnostics; services docking/start and docking/abort. On a vehicle it runs on a timer
 at the control rate (node clock); in a lockstep simulation (`lockstep: true`) it steps
 once per plant step, when ros.lockstep.Lockstep finds the step's inputs in.
-With the current estimator on (estimator.enabled, core.current) it also publishes
+With the current estimator on (estimator.enabled, core.laws.current) it also publishes
 docking/current, geometry_msgs/Vector3Stamped in frame `station` (origin at the dock,
 x from the right to the left transponder = cross-track, y away from the dock along the
 approach path, z = 0) [m/s], and current_x, current_y in docking/errors and /diagnostics.
 A decline (stage `declined`, reason current_exceeds_authority) is reported as WARN.
-The plant's current.* never reaches the law (core.runtime.controller_scenario).
+The plant's current.* never reaches the law (core.onboard.runtime.controller_scenario).
 """
 
 import math
@@ -24,12 +24,12 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from .options import CONTROLLER_READS, ControllerOptions
-from ..core.controller import current_estimate
-from ..core.runtime import ControllerRuntime, SAFE_WRENCH
-from ..core.stage1 import alpha_1, Stage1Terms
-from ..core.stage2 import distances, Stage2Terms
-from ..core.supervisor import ACTIVE, Stage, STAGE_CODE
-from ..core.usbl import Measurement
+from ..core.laws.stage1 import alpha_1, Stage1Terms
+from ..core.laws.stage2 import distances, Stage2Terms
+from ..core.laws.supervisor import ACTIVE, Stage, STAGE_CODE
+from ..core.models.usbl import Measurement
+from ..core.onboard.controller import current_estimate
+from ..core.onboard.runtime import ControllerRuntime, SAFE_WRENCH
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
 from ..ros.events import state_events
@@ -62,7 +62,7 @@ def error_values(cs, out, t: float, m: Measurement) -> list:
 
 class DockingController(ManagedNode):
     """
-    Thin lifecycle node around core.runtime.ControllerRuntime (checks, tracking, the law).
+    Thin lifecycle node around core.onboard.runtime.ControllerRuntime (checks, tracking, the law).
 
     configure: the parameters read and validated, the runtime, publishers and
     subscriptions made; activate: commands and errors published (autostart starts the

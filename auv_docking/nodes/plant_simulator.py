@@ -18,9 +18,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from .options import PLANT_READS, PlantOptions
-from ..core.current import current_at, is_steady
-from ..core.usbl import measure, noise_row, noise_table
-from ..core.vehicle import rk4_plant
+from ..core.models.ocean import current_at, is_steady
+from ..core.models.usbl import measure, noise_row, noise_table
+from ..core.models.vehicle import rk4_plant
 from ..ros import convert, qos
 from ..ros.diagnostics import Health
 from ..ros.params import declare_scenario
@@ -147,7 +147,7 @@ class PlantSimulator(Node):
             for _ in range(self.n_sub):
                 x = rk4_plant(x, self.tau, h, s, cur)
         else:
-            for i in range(self.n_sub):  # the current held over each substep (core.simulate)
+            for i in range(self.n_sub):  # the current held over each substep (core.sim.simulate)
                 x = rk4_plant(x, self.tau, h, s, current_at(s.current, t + i * h))
         self.x = x
         self.k += 1

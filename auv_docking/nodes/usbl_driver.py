@@ -42,8 +42,8 @@ from rclpy.clock import Clock as RclClock, ClockType
 from sensor_msgs.msg import Imu
 
 from .options import check_driver_options, DRIVER_READS, UsblDriverOptions
+from ..core.models.usbl import baseline, direction_of_arrival
 from ..core.params import ParameterError
-from ..core.usbl import baseline, direction_of_arrival
 from ..drivers.attitude import AttitudeHistory
 from ..drivers.body_fixes import body_fixes, FixConfig
 from ..drivers.frames import Mounting

@@ -2,7 +2,7 @@
 usbl_simulator: transponder fixes in the body frame from the ground truth (Sec. 2.1, 2.3).
 
 sim/odom -> usbl/left, usbl/right (PointStamped, base_link, stamp = measurement time)
-through the sensor model of core.usbl_sim, the one the offline simulator uses: the
+through the sensor model of core.models.usbl_sim, the one the offline simulator uses: the
 paper's ideal sensor (usbl.rate_hz = 0, Section 4's seeded noise), or a real one with
 pings, sequential interrogation, acoustic delay, dropouts and wild points. In lockstep
 it then sends sim/usbl_ready with the step's stamp, so the controller steps on complete
@@ -15,7 +15,7 @@ from rclpy.node import Node
 from std_msgs.msg import Header
 
 from .options import USBL_SIM_READS, UsblSimOptions
-from ..core.usbl_sim import UsblSimulator as UsblModel
+from ..core.models.usbl_sim import UsblSimulator as UsblModel
 from ..ros import cdr, convert, qos
 from ..ros.diagnostics import Health
 from ..ros.lockstep import listed_fixes
@@ -44,7 +44,7 @@ class UsblSimulator(Node):
         return self.t_ns
 
     def on_odom(self, raw: bytes):
-        """Publish the fixes due at this pose's time (core.usbl_sim), then the step marker."""
+        """Publish the fixes due at this pose's time (core.models.usbl_sim), then the marker."""
         try:
             t_ns, x = convert.odom_of_cdr(raw)
         except ValueError:

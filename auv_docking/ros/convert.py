@@ -9,7 +9,7 @@ from nav_msgs.msg import Odometry
 
 from . import cdr
 from ..core.geometry import quaternion_of_yaw, yaw_of_quaternion
-from ..core.supervisor import Stage
+from ..core.laws.supervisor import Stage
 
 NS = 1_000_000_000
 

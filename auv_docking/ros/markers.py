@@ -1,10 +1,10 @@
 """
 docking/markers: the docking scene as visualization_msgs/MarkerArray for RViz and Foxglove.
 
-Geometry from core.scene, in the station frame (`markers_frame`, default 'station': the
+Geometry from core.models.scene, in the station frame (`markers_frame`, default 'station': the
 scenario's world frame, in which station.t_l and station.t_r are given; z = 0). In
 RViz set the fixed frame to it; nothing else is needed, the vehicle pose is recovered
-from the fixes (core.scene.pose_from_fixes), so no TF is used. Namespace 'docking':
+from the fixes (core.models.scene.pose_from_fixes), so no TF is used. Namespace 'docking':
 
 | id | type | what |
 |---|---|---|
@@ -16,7 +16,7 @@ from the fixes (core.scene.pose_from_fixes), so no TF is used. Namespace 'dockin
 
 MarkerFeed keeps this out of the control step: per step it compares one stamp, takes a
 trail point 4 times per marker period (the pose from one fix pair in scalar math,
-core.scene.pose_of_pair) and publishes once per period of the control stamps
+core.models.scene.pose_of_pair) and publishes once per period of the control stamps
 (markers_rate_hz), latched (transient local), so a late viewer sees the scene. It
 publishes CDR bytes (scene_cdr, the array scene_markers builds, written with struct
 like ros/cdr's lockstep topics): rclpy's conversion of a MarkerArray with its up to
@@ -30,8 +30,8 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import cdr, convert
-from ..core import scene
 from ..core.geometry import quaternion_of_yaw
+from ..core.models import scene
 
 NS = 'docking'
 TRANSPONDERS, PATH, CIRCLE, TRAIL, VEHICLE = range(5)

@@ -7,19 +7,19 @@ Current sweep of docking_montecarlo: one campaign per (current speed, direction)
 Each cell sets current.speed and current.direction_deg (current.x/y zeroed; rotation
 and strength swing kept from the config) and runs the same campaign (the same starts
 and noise seeds in every cell: common random numbers). The cells go to
-`core.campaign.run_campaigns` as ONE list of tasks, so the executor the tool builds
+`core.sim.campaign.run_campaigns` as ONE list of tasks, so the executor the tool builds
 (this process, `--cluster local:N`, `--scheduler ADDR`) runs the whole sweep, with one
 progress count over it. Speed 0 is one campaign, reported for every direction. One
 JSON record per cell goes to stdout (JSON Lines); --plot writes a polar heat map of
 success and of crossing runs against speed and direction, with the authority limit
-(core.current.authority_limit) drawn on it.
+(core.laws.current.authority_limit) drawn on it.
 """
 
 import argparse
 import json
 import math
 
-from ..core import current as cur
+from ..core.laws import current as cur
 
 MAX_SPEED = 5.0  # [m/s] a sweep beyond is no docking scenario
 
@@ -83,12 +83,12 @@ def cell_record(s, speed, direction_deg, summ) -> dict:
 def run_envelope(s, speeds, n_dir: int, runs: int, seed: int, ring, chunk: int,
                  executor=None, progress=None) -> list:
     """
-    Run every cell as one task list (core.campaign.run_campaigns); return the records.
+    Run every cell as one task list (core.sim.campaign.run_campaigns); return the records.
 
     executor and progress(n_done over the whole sweep) as run_campaigns takes them.
     Records: one per (speed, direction), speed 0 repeated for each direction.
     """
-    from ..core.campaign import run_campaigns, summarize
+    from ..core.sim.campaign import run_campaigns, summarize
     todo = cells(speeds, n_dir)
     specs = [(cell_scenario(s, v, d), runs, seed, ring) for v, d in todo]
     camps = run_campaigns(specs, chunk, executor, progress)

@@ -1,7 +1,7 @@
 """
 docking_evaluate: the controller core offline over a bag's fixes and velocities.
 
-Steps core.controller at every recorded cmd/wrench stamp on the latest usbl/left,
+Steps core.onboard.controller at every recorded cmd/wrench stamp on the latest usbl/left,
 usbl/right and nav/twist (no DDS, as fast as the CPU goes), compares its commands
 with the recorded ones and prints the metrics as one JSON object. With --set the
 gains change: "what would these gains have commanded". Exit code 0; with

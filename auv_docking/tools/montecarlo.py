@@ -114,8 +114,8 @@ def format_summary(summ: dict) -> str:
 
 def _say_if_compiling(s):
     """Say on stderr that the first run compiles the batch kernel (silent for a minute)."""
-    from ..core.batch import kernel_cached
-    from ..core.batch_py import needs_python_engine
+    from ..core.sim.batch import kernel_cached
+    from ..core.sim.batch_py import needs_python_engine
     if not needs_python_engine(s) and not kernel_cached():
         print('docking_montecarlo: compiling the batch kernel (first run after an install '
               'or a change of the core, about a minute; cached afterwards)', file=sys.stderr,
@@ -128,7 +128,7 @@ def _backend(args, s, total: int):
     if args.chunk < 0:
         raise ValueError(f'--chunk {args.chunk}: expected at least 1 run per task')
     if args.scheduler is None and args.cluster is None:
-        from ..core.campaign import in_process
+        from ..core.sim.campaign import in_process
         _say_if_compiling(s)
         yield (in_process(args.workers), args.chunk or max(8 * args.workers, 16),
                {'backend': 'in-process', 'workers': args.workers})
@@ -150,7 +150,7 @@ def _bar(total: int, desc: str):
 
 def _simulate(args, s):
     """Return (Campaign, how it ran) for the parsed arguments; progress on stderr."""
-    from ..core.campaign import run_campaigns
+    from ..core.sim.campaign import run_campaigns
     bar, progress = _bar(args.runs, 'docking_montecarlo')
     with bar, _backend(args, s, args.runs) as (ex, chunk, how):
         c = run_campaigns([(s, args.runs, args.seed, args.ring)], chunk, ex, progress)[0]
@@ -213,7 +213,7 @@ def main(argv=None):
     """Entry point of docking_montecarlo."""
     def _main():
         args = build_parser().parse_args(argv)
-        from ..core.campaign import summarize
+        from ..core.sim.campaign import summarize
         if args.summarize:
             from ..records import load_records
             c, s, meta = load_records(args.summarize)
@@ -231,7 +231,7 @@ def main(argv=None):
             raise ValueError(f'--out {args.out}: records are written as .npz, give a .npz name')
         wall0 = time.perf_counter()
         from ..cluster import ClusterError
-        from ..core.campaign import CampaignInterrupted
+        from ..core.sim.campaign import CampaignInterrupted
         try:
             if args.current_speeds is not None:
                 return _envelope(args, s, wall0)

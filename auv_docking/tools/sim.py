@@ -2,8 +2,8 @@
 
 from .common import add_scenario_args, print_json, run_cli, scenario_from_args
 from .options import Parser
-from ..core.conditions import check_gains
-from ..core.simulate import simulate
+from ..core.laws.conditions import check_gains
+from ..core.sim.simulate import simulate
 
 
 def build_parser():
@@ -93,7 +93,7 @@ def main(argv=None):
 
 
 def _history(r):
-    from ..core.simulate import COLS
+    from ..core.sim.simulate import COLS
     return {n: r.col(n) for n in COLS}
 
 

@@ -27,7 +27,10 @@ CHILD = """
 import json, sys, time
 sys.path.insert(0, {tree!r})
 from auv_docking.config import load_scenario
-from auv_docking.core.campaign import in_process, run_campaign, run_campaigns
+try:
+    from auv_docking.core.sim.campaign import in_process, run_campaign, run_campaigns
+except ImportError:  # a tree from before core/'s folders (issue 11)
+    from auv_docking.core.campaign import in_process, run_campaign, run_campaigns
 from auv_docking.tools import envelope as env
 s = load_scenario({config!r})
 run_campaign(s, 2, 0, (60.0, 150.0), workers={workers})

@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from auv_docking.cluster import dask_executor, default_chunk  # noqa: E402
 from auv_docking.config import load_scenario  # noqa: E402
-from auv_docking.core.campaign import run_campaign  # noqa: E402
+from auv_docking.core.sim.campaign import run_campaign  # noqa: E402
 import numpy as np  # noqa: E402
 
 RING = (60.0, 150.0)

@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # this tree, not t
 
 from auv_docking.config import load_scenario  # noqa: E402
 from auv_docking.core import current as cur  # noqa: E402
-from auv_docking.core.campaign import in_process, run_campaign, summarize  # noqa: E402
+from auv_docking.core.sim.campaign import in_process, run_campaign, summarize  # noqa: E402
 from auv_docking.tools.envelope import cells, dumps, parse_speeds, run_envelope  # noqa: E402
 
 RING = (60.0, 150.0)

@@ -19,9 +19,9 @@ import time
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from auv_docking.config import load_scenario  # noqa: E402
-from auv_docking.core.campaign import run_campaign, sample_starts, summarize  # noqa: E402
 from auv_docking.core.params import Initial  # noqa: E402
-from auv_docking.core.simulate import simulate  # noqa: E402
+from auv_docking.core.sim.campaign import run_campaign, sample_starts, summarize  # noqa: E402
+from auv_docking.core.sim.simulate import simulate  # noqa: E402
 
 
 def baseline(s, runs: int, n: int):

@@ -15,9 +15,9 @@ import argparse
 import time
 
 from auv_docking.config import load_scenario
-from auv_docking.core.runtime import ControllerRuntime
-from auv_docking.core.simulate import simulate
-from auv_docking.core.usbl import Measurement, transponders_body
+from auv_docking.core.models.usbl import Measurement, transponders_body
+from auv_docking.core.onboard.runtime import ControllerRuntime
+from auv_docking.core.sim.simulate import simulate
 
 
 class _Sink:

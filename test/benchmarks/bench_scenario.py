@@ -14,7 +14,7 @@ import tempfile
 import time
 
 from auv_docking.config import load_scenario
-from auv_docking.core.simulate import simulate
+from auv_docking.core.sim.simulate import simulate
 from auv_docking.harness import run_scenario
 
 

@@ -13,8 +13,8 @@ import math
 import time
 
 from auv_docking.config import load_scenario
-from auv_docking.core.simulate import simulate
-from auv_docking.core.vehicle import rk4_plant
+from auv_docking.core.models.vehicle import rk4_plant
+from auv_docking.core.sim.simulate import simulate
 
 
 def best_of(fn, n):

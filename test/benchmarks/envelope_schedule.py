@@ -49,7 +49,8 @@ def main():
     a = p.parse_args()
     sys.path.insert(0, a.tree)
     from auv_docking.config import load_scenario
-    from auv_docking.core import batch, campaign
+    from auv_docking.core.sim import batch
+    from auv_docking.core.sim import campaign
     from auv_docking.tools import envelope as env
     s = load_scenario('currents.yaml')
     campaign.run_campaign(s, 1, 0, (60.0, 150.0))  # load (or compile) the kernel first

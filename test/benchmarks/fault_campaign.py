@@ -213,7 +213,7 @@ def configs(c: Campaign):
 
 def stamps(c: Campaign):
     from auv_docking.core.params import Scenario
-    from auv_docking.core.runtime import ControllerRuntime, SAFE_WRENCH
+    from auv_docking.core.onboard.runtime import ControllerRuntime, SAFE_WRENCH
     s = Scenario()
     tmo = s.safety.usbl_timeout
 

@@ -24,8 +24,8 @@ RUNS = ('realistic.yaml', 'paper_noisy.yaml', 'anywhere_noisy.yaml')
 def record(path: str, runs: int):
     """Simulate and save every array to path (.npz)."""
     from auv_docking.config import load_scenario
-    from auv_docking.core.campaign import run_campaign
-    from auv_docking.core.simulate import simulate
+    from auv_docking.core.sim.campaign import run_campaign
+    from auv_docking.core.sim.simulate import simulate
     out = {}
     r = simulate(load_scenario('paper.yaml', []))
     out['paper_log'] = r.log

@@ -22,7 +22,7 @@ Docstrings, strings, f-strings and annotations are left alone. How the mutants r
 coverage, cheapest and last-killing tests first, stop at the first failure, CPU-time
 limits) is in mutation_engine.py. The run is under NUMBA_DISABLE_JIT=1: @jitable code
 runs as the Python it is (as in the node), nothing is compiled, and no mutant can reach
-numba's on-disk kernel cache (core.batch keys it by the sources on disk, which a
+numba's on-disk kernel cache (core.sim.batch keys it by the sources on disk, which a
 mutant served from memory would not change). Property tests run under the 'mutation'
 hypothesis profile of test/conftest.py (30 examples, no shrinking, no deadline).
 
@@ -63,30 +63,30 @@ NOT_ROS = ('not qos and not replay and not recorder and not invalid_parameter an
 # module -> (its file, the fast non-ROS tests that cover it, pytest -k or None,
 #            the functions mutated (None: the whole module))
 MODULES = {
-    'runtime': ('auv_docking/core/runtime.py', [EDGES, SAFETY, ROBUST, *STAMPS],
+    'runtime': ('auv_docking/core/onboard/runtime.py', [EDGES, SAFETY, ROBUST, *STAMPS],
                 NOT_ROS + ' and not propagation and not delayed', None),
-    'fixes': ('auv_docking/core/fixes.py', [EDGES, SAFETY, ROBUST, *STAMPS],
+    'fixes': ('auv_docking/core/models/fixes.py', [EDGES, SAFETY, ROBUST, *STAMPS],
               NOT_ROS + ' and not supervisor and not filter and not saturation', None),
-    'actuation': ('auv_docking/core/actuation.py', [SAFETY, ROBUST],
+    'actuation': ('auv_docking/core/laws/actuation.py', [SAFETY, ROBUST],
                   'saturation or filter or numerical or every_command', None),
-    'supervisor': ('auv_docking/core/supervisor.py', [EDGES, SAFETY, ROBUST],
+    'supervisor': ('auv_docking/core/laws/supervisor.py', [EDGES, SAFETY, ROBUST],
                    'supervisor or overshoot or each_bad_input or stale or every_command or '
                    'crosses or homing or stage_code or declined', None),
-    'usbl': ('auv_docking/core/usbl.py',
+    'usbl': ('auv_docking/core/models/usbl.py',
              [EDGES, SAFETY, 'test/test_core_usbl.py', 'test/test_observer.py'],
              'current or overshoot_geometry or station_vectors or round_trip or suite or '
              'noise_is or rates_are or decay or discrete or one_rate or zero_rate or test_usbl_',
              None),
-    'observer': ('auv_docking/core/observer.py', ['test/test_observer.py'],
+    'observer': ('auv_docking/core/laws/observer.py', ['test/test_observer.py'],
                  'rates_are or decay or discrete or start_gain or zero_rate or one_rate or '
                  'restarts or side_follows or validated or wrap', None),
     'qosmap': ('auv_docking/bags/qosmap.py', [SAFETY], 'qos or replay or recorder', None),
     'psimssb': ('auv_docking/drivers/psimssb.py', PARSERS, None, None),
     'usbllong': ('auv_docking/drivers/usbllong.py', PARSERS, None, None),
     # the decline of #12: its decision in the controller, its rules and the limit
-    'decline': ('auv_docking/core/controller.py', [EDGES, SAFETY, CURRENT],
+    'decline': ('auv_docking/core/onboard/controller.py', [EDGES, SAFETY, CURRENT],
                 'declin or decide or authority', ('decline_step',)),
-    'current': ('auv_docking/core/current.py', [EDGES, SAFETY, CURRENT],
+    'current': ('auv_docking/core/laws/current.py', [EDGES, SAFETY, CURRENT],
                 'declin or decide or authority or hold_point',
                 ('authority_limit', 'decide', 'decline_update')),
 }

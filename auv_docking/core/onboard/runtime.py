@@ -34,12 +34,12 @@ from dataclasses import dataclass, replace
 import math
 
 from . import controller
-from . import supervisor as sup
-from .fixes import FixTracker
-from .params import Current, Scenario
-from .stage2 import distances
-from .supervisor import ACTIVE, Stage
-from .usbl import baseline, Measurement
+from ..laws import supervisor as sup
+from ..laws.stage2 import distances
+from ..laws.supervisor import ACTIVE, Stage
+from ..models.fixes import FixTracker
+from ..models.usbl import baseline, Measurement
+from ..params import Current, Scenario
 
 SAFE_WRENCH = (0.0, 0.0, 0.0)  # [N, N, N m]
 INPUTS = ('left', 'right', 'twist')
@@ -64,7 +64,7 @@ def controller_scenario(s: Scenario) -> Scenario:
     """
     Return the scenario the controller runs on: the plant's current removed.
 
-    The current is the plant's truth (core.current): a controller that read it would
+    The current is the plant's truth (core.laws.current): a controller that read it would
     know what a vehicle cannot; it estimates it instead (estimator section).
     """
     return s if s.current == Current() else replace(s, current=Current())

@@ -1,7 +1,7 @@
 """
 The campaign's second engine: `simulate()` per run in worker processes.
 
-The numba kernel of core.batch is the paper's continuous loop; scenarios it does not
+The numba kernel of core.sim.batch is the paper's continuous loop; scenarios it does not
 cover (a real USBL, usbl.rate_hz > 0, or the discrete controller, sim.continuous
 false) run the full ZOH simulator, with the onboard runtime, one run per task. The output
 has the same keys as `batch.simulate_batch`.
@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 
-from .params import Scenario
 from .simulate import COL, simulate
-from .supervisor import crosses, DECLINED, EVENTS, HOMING, STAGE_CODE
-from .usbl import dock_position
+from ..laws.supervisor import crosses, DECLINED, EVENTS, HOMING, STAGE_CODE
+from ..models.usbl import dock_position
+from ..params import Scenario
 
 
 def needs_python_engine(s: Scenario) -> bool:

@@ -11,10 +11,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .current import current_at
-from .geometry import world_to_body
-from .jit import is_choice, jitable
-from .params import Noise, Scenario, Station
+from .ocean import current_at
+from ..geometry import world_to_body
+from ..jit import is_choice, jitable
+from ..params import Noise, Scenario, Station
 
 # Columns of a noise table row.
 N_TL, N_TR, N_U, N_V, N_W, N_PSI = 0, 2, 4, 5, 6, 7
@@ -119,7 +119,7 @@ def noise_sample(table: np.ndarray, t: float, rate_hz: float):
     Return `noise_row` as a tuple of its NOISE_COLS numbers.
 
     Compiled, a tuple of floats is not an array view, whose reference count the kernel
-    would update at every use (core.loop).
+    would update at every use (core.sim.loop).
     """
     k = noise_index(table, t, rate_hz)
     return (table[k, 0], table[k, 1], table[k, 2], table[k, 3], table[k, 4], table[k, 5],
@@ -137,7 +137,7 @@ def measure(x, s: Scenario, nz=None, t: float = 0.0) -> Measurement:
     """
     p, psi = (x[0], x[1]), x[2]
     c, sn = math.cos(psi), math.sin(psi)
-    cx, cy = current_at(s.current, t)  # the plant's truth (core.current)
+    cx, cy = current_at(s.current, t)  # the plant's truth (core.models.ocean)
     u = x[3] + c * cx + sn * cy  # + R^T V_c
     v = x[4] - sn * cx + c * cy
     w = x[5]

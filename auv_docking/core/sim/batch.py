@@ -1,7 +1,7 @@
 """
 Batch closed loop compiled with numba: many runs of the continuous simulator at once.
 
-The kernel `run_one` is `core.loop.run`, the continuous loop `simulate()` runs as Python,
+The kernel `run_one` is `core.sim.loop.run`, the continuous loop `simulate()` runs as Python,
 compiled with everything it calls (`jit.jitable`). Its helpers are inlined into it at
 numba IR level (`inline='always'`): a call copies the scenario tuple, which cost a
 third of the run time. It is compiled once per value of estimator.enabled (the flag
@@ -32,23 +32,25 @@ from numba.core.errors import NumbaIRAssumptionWarning
 import numpy as np
 
 from . import loop
-from .current import current_at, is_steady
-from .jit import as_tuple
-from .supervisor import EVENTS
-from .usbl import NOISE_COLS, noise_table
+from ..jit import as_tuple
+from ..laws.supervisor import EVENTS
+from ..models.ocean import current_at, is_steady
+from ..models.usbl import NOISE_COLS, noise_table
 
 # numba's cache checks the kernel's own file only, not the core modules compiled into
 # it: cache them in a folder named after a hash of all the sources they are built from
-# (a test checks that this lists every core module core.loop imports, transitively).
-SOURCES = ('actuation', 'approach', 'batch', 'current', 'fixes', 'geometry', 'jit', 'loop',
-           'observer', 'params', 'stage1', 'stage2', 'supervisor', 'usbl', 'vehicle')
+# (a test checks that this lists every core module core.sim.loop imports, transitively).
+# Paths below core/, without '.py'.
+SOURCES = ('geometry', 'jit', 'params', 'laws/actuation', 'laws/approach', 'laws/current',
+           'laws/observer', 'laws/stage1', 'laws/stage2', 'laws/supervisor', 'models/fixes',
+           'models/ocean', 'models/usbl', 'models/vehicle', 'sim/batch', 'sim/loop')
 
 
 def _cache_dir() -> str:
     """Return the numba cache folder for the current core sources."""
     h = hashlib.sha1()
     for name in SOURCES:
-        h.update((Path(__file__).parent / f'{name}.py').read_bytes())
+        h.update((Path(__file__).parents[1] / f'{name}.py').read_bytes())
     base = Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache'))
     return str(base / 'auv_docking' / f'numba-{h.hexdigest()[:16]}')
 
@@ -97,7 +99,7 @@ def start_batch(s, x0s, seeds, rec_every: int = 100, submit=None):
 
     submit(fn, arg) (an executor's submit): each run goes to it on its own, so whichever
     thread is free takes the next run, of this batch or of one submitted after it (long
-    and short runs balance; core.campaign.in_process). Without submit the runs are
+    and short runs balance; core.sim.campaign.in_process). Without submit the runs are
     simulated here, one after the other, before start_batch returns.
     """
     x0s = np.ascontiguousarray(x0s, dtype=float)
@@ -157,7 +159,7 @@ _current_at = njit(cache=True, error_model='numpy')(current_at)
 @njit(cache=True, nogil=True, error_model='numpy', _nrt=False)
 def run_batch(x0s, tables, s, rec_every, traj, events, final, ws, no_log):
     """
-    Simulate runs i = 0..N-1 from x0s[i] with noise tables[i] (core.loop.run, no log).
+    Simulate runs i = 0..N-1 from x0s[i] with noise tables[i] (core.sim.loop.run, no log).
 
     ws: loop.workspace's vectors as an array, no_log: a log of no rows. Compiled without
     numba's reference counting (_nrt=False: nothing is allocated; the arrays are the

@@ -68,29 +68,13 @@ below the force that holds the vehicle against a current.
 import math
 from typing import NamedTuple
 
-from .jit import jitable
 from .stage1 import alpha_1, Stage1Terms
 from .stage2 import distances, stage2_law_c  # noqa: F401 (stage2_law_c: its home is stage 2)
 from .supervisor import DECLINED
+from ..jit import jitable
 
 REASON = 'current_exceeds_authority'
 SUBSTEP = 0.02  # [s] longest RK4 substep of the discrete estimator
-
-
-@jitable
-def current_at(c, t: float):
-    """Return the plant's world current (x, y) [m/s] at time t [s] (params.Current)."""
-    if c.rotation_rate == 0.0 and c.strength_amplitude == 0.0:
-        if c.speed == 0.0:  # x + 0 cos(.) is x: no trigonometry in the hot path
-            return c.x, c.y
-        return (c.x + c.speed * math.cos(math.radians(c.direction_deg)),
-                c.y + c.speed * math.sin(math.radians(c.direction_deg)))
-    x = c.x + c.speed * math.cos(math.radians(c.direction_deg))
-    y = c.y + c.speed * math.sin(math.radians(c.direction_deg))
-    a = math.radians(c.rotation_rate) / 60.0 * t
-    k = 1.0 + c.strength_amplitude * math.sin(2.0 * math.pi * t / c.strength_period)
-    ca, sa = math.cos(a), math.sin(a)
-    return k * (ca * x - sa * y), k * (sa * x + ca * y)
 
 
 @jitable
@@ -264,11 +248,6 @@ def stage1_law_c(t_l, t_r, u: float, v: float, w: float, cb, g, veh) -> Stage1Te
     omega_d_dot = Om_dot * rho + Om * rho_dot + g.K3 * (V_d * rx / U) * (Om_r - w)
     tau_w = dw * w + veh.J * (omega_d_dot + V_d * z3[1] - g.K4 * z4)
     return Stage1Terms(z1, z2, z3, z4, (vdx, vdy), vd_dot, omega_d, omega_d_dot, tau_u, tau_w)
-
-
-def is_steady(c) -> bool:
-    """Tell whether current section c is constant in time (no rotation, no strength swing)."""
-    return c.rotation_rate == 0.0 and c.strength_amplitude == 0.0
 
 
 @jitable

@@ -1,7 +1,7 @@
 """
 The paper's continuous closed loop, written once for `simulate()` and the batch kernel.
 
-`simulate()` runs it as Python; the kernel of core.batch is this source compiled.
+`simulate()` runs it as Python; the kernel of core.sim.batch is this source compiled.
 
 The law is evaluated inside every RK4 stage (`vehicle.rk4`) and the damping estimates,
 the actuation filter, the homing filters and the station observer are integrated with
@@ -11,20 +11,20 @@ happens on step boundaries. Vectors are lists in Python, arrays compiled (`jit.b
 the arithmetic and its order are the same, so both give the same numbers.
 
 Augmented state X (NX numbers), with the offset of each part:
-    PLANT    x = [p_x, p_y, psi, u, v, w] (core.vehicle)          6
+    PLANT    x = [p_x, p_y, psi, u, v, w] (core.models.vehicle)          6
     PSI_V    psi_hat_v, stage-2 estimates of psi_v                 4
     PSI_W    psi_hat_w                                             2
     FILTER   actuation filter state y [N, N, N m]                  3
-    L_X_BAR  homing's low-passed l_x [m] (core.approach)           1
+    L_X_BAR  homing's low-passed l_x [m] (core.laws.approach)           1
     L_Y_BAR  homing's low-passed |l_y| [m]                         1
-    OBS      station observer c_x, c_y [m], b [rad] (core.observer) 3
+    OBS      station observer c_x, c_y [m], b [rad] (core.laws.observer) 3
     CUR      current estimator u_hat, v_hat [m/s], c_sx, c_sy [m/s]  4
-             (core.current: predicted over-ground velocity, station-frame current)
+             (core.laws.current: predicted over-ground velocity, station-frame current)
 A part that is off (no filter, no observer, not homing) keeps its value. Without the
 estimator X ends before CUR (`state_size`), and compiled, `jit.is_enabled` makes the
 estimator's branches constants: the kernel without it is compiled without them.
 
-With estimator.enabled the laws are core.current's compensated ones on the estimate
+With estimator.enabled the laws are core.laws.current's compensated ones on the estimate
 (as controller.law_current in ZOH mode), and the decline decision
 (current.decline_update) is taken on step bounds, as the homing hand-over; declined,
 the vehicle holds its hold point (stage-2 law on a virtual station) until it resumes.
@@ -32,19 +32,20 @@ the vehicle holds its hold point (stage-2 law on a virtual station) until it res
 
 import math
 
-from .actuation import applied, filter_rate
-from .approach import homing_law, l_bar_rates, virtual_fixes
-from .current import (authority_limit, bearing, current_at, decline_update, hold_fixes,
-                      rates as current_rates, resume_filtered, stage1_law_c, stage2_law_c,
-                      stage2_reference, to_body)
-from .jit import buffer, is_choice, is_enabled, jitable, specialise
-from .observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
-from .stage1 import alpha_1, stage1_law
-from .stage2 import distances, profile_at, profile_duration, stage2_law
-from .supervisor import crosses, DECLINED, DOCKED, FAULT, HOMING, homing_step, STAGE1, \
+from ..jit import buffer, is_choice, is_enabled, jitable, specialise
+from ..laws.actuation import applied, filter_rate
+from ..laws.approach import homing_law, l_bar_rates, virtual_fixes
+from ..laws.current import (authority_limit, bearing, decline_update, hold_fixes,
+                            rates as current_rates, resume_filtered, stage1_law_c,
+                            stage2_law_c, stage2_reference, to_body)
+from ..laws.observer import enabled as observer_on, estimate, from_fixes, rates as observer_rates
+from ..laws.stage1 import alpha_1, stage1_law
+from ..laws.stage2 import distances, profile_at, profile_duration, stage2_law
+from ..laws.supervisor import crosses, DECLINED, DOCKED, FAULT, HOMING, homing_step, STAGE1, \
     STAGE2, switch, threshold
-from .usbl import baseline, dock_position, measure, noise_sample, range_to_dock
-from .vehicle import dynamics, rk4
+from ..models.ocean import current_at
+from ..models.usbl import baseline, dock_position, measure, noise_sample, range_to_dock
+from ..models.vehicle import dynamics, rk4
 
 PLANT, PSI_V, PSI_W, FILTER, L_X_BAR, L_Y_BAR, OBS, CUR, NX = 0, 6, 10, 12, 15, 16, 17, 20, 24
 WS = 12  # run's work vectors: X(0), RK4's 4, k1 x 2, X x 2, locate's 2, X after an event
@@ -163,7 +164,7 @@ def _law(X, t: float, p, m, s, out):
 @jitable(inline='always')
 def _law_current(X, t: float, p, m, s, out):
     """
-    Return (tau_cmd, law terms) with the current estimate counteracted (core.current).
+    Return (tau_cmd, law terms) with the current estimate counteracted (core.laws.current).
 
     As controller.law_current: the laws see the estimator's over-ground velocity with
     estimator.filter_velocity, and the current in the body frame of the fixes.
@@ -203,7 +204,7 @@ def _law_current(X, t: float, p, m, s, out):
 
 def law(X, t: float, p, m, s, out):
     """
-    Return (tau_cmd, law terms): core.current's laws with the estimator, else the paper's.
+    Return (tau_cmd, law terms): core.laws.current's laws with the estimator, else the paper's.
 
     Compiled, only the one the estimator section's type picks is compiled and inlined
     (jit.specialise): the kernel without the estimator has none of _law_current.
@@ -316,7 +317,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     an event did not happen), final = plant state at the end, and, when log has rows,
     one row per step (COLS); returns the number of steps logged. ws: WS work vectors of
     state_size(s) numbers (`workspace`): the run allocates nothing, so the kernel is
-    compiled without reference counting (core.batch).
+    compiled without reference counting (core.sim.batch).
     """
     rate, dt, t_max = s.noise.rate_hz, s.sim.dt, s.sim.t_max
     nz0 = noise_sample(table, 0.0, rate)
@@ -339,7 +340,7 @@ def run(x0, table, s, rec_every: int, traj, events, final, log, ws) -> int:
     while True:
         nz = noise_sample(table, t, rate)
         sensed = sense(X, s, nz, t)  # once a step: the decline, homing and deriv's k1
-        if est:  # decline / resume on step bounds (core.current)
+        if est:  # decline / resume on step bounds (core.laws.current)
             c_f, c_r = resume_filtered(c_f, c_r, X[CUR + 2], t - t_f, s.estimator)
             t_f = t
             m = sensed[0]  # (its range, made here on every step, is range_of's below)

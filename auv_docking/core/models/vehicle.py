@@ -12,8 +12,8 @@ p_dot = R v + V_c (the paper's conclusion; zero by default).
 
 import math
 
-from .jit import buffer, jitable
-from .params import Vehicle
+from ..jit import buffer, jitable
+from ..params import Vehicle
 
 
 def psi_v_true(veh: Vehicle):

@@ -20,7 +20,7 @@ from collections import deque
 from dataclasses import dataclass
 import math
 
-from .params import Usbl
+from ..params import Usbl
 
 HISTORY_S = 30.0  # [s] velocity history kept for delayed fixes
 HISTORY_N = 8192  # samples at most (memory bounded whatever the input rate: at 100 Hz

@@ -1,7 +1,7 @@
 """
 Offline closed loop: fixed-step RK4, continuous or zero-order-hold control.
 
-Continuous mode (sim.continuous): core.loop.run, the paper's loop (the law inside
+Continuous mode (sim.continuous): core.sim.loop.run, the paper's loop (the law inside
 every RK4 stage, the switch and the stop located inside the step), run as Python; the
 batch kernel is the same source compiled. ZOH mode (sim.continuous false): the discrete
 controller of `controller.step`, exactly what the ROS node runs, is called once per
@@ -16,17 +16,17 @@ import time
 import numpy as np
 
 from . import loop
-from .controller import current_estimate
-from .current import current_at
 from .loop import COL, COLS, EVENT_TOL, NAN  # noqa: F401 (EVENT_TOL, COLS re-exported)
-from .params import Scenario
-from .runtime import ControllerRuntime
-from .stage1 import alpha_1, Stage1Terms
-from .stage2 import distances, Stage2Terms
-from .supervisor import ACTIVE, EVENTS, Stage, STAGE_CODE, STAGE_OF
-from .usbl import dock_position, measure, noise_row, noise_table
-from .usbl_sim import UsblSimulator
-from .vehicle import rk4_plant
+from ..laws.stage1 import alpha_1, Stage1Terms
+from ..laws.stage2 import distances, Stage2Terms
+from ..laws.supervisor import ACTIVE, EVENTS, Stage, STAGE_CODE, STAGE_OF
+from ..models.ocean import current_at
+from ..models.usbl import dock_position, measure, noise_row, noise_table
+from ..models.usbl_sim import UsblSimulator
+from ..models.vehicle import rk4_plant
+from ..onboard.controller import current_estimate
+from ..onboard.runtime import ControllerRuntime
+from ..params import Scenario
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ class Result:
 
 def final_errors(pose, s: Scenario) -> dict:
     """Return the true l_x, l_y [m] and alpha_1 [rad] at a pose (x, y, psi)."""
-    from .usbl import transponders_body
+    from ..models.usbl import transponders_body
     t_l, t_r = transponders_body((pose[0], pose[1]), pose[2], s.station)
     l_x, l_y = distances(t_l, t_r)
     return {'l_x': float(l_x), 'l_y': float(l_y), 'alpha_1': float(alpha_1(t_l, t_r))}
@@ -111,7 +111,7 @@ def simulate(s: Scenario) -> Result:
 
 
 def _run_continuous(s: Scenario):
-    """Continuous mode: core.loop.run as Python; returns (log, events, t_end)."""
+    """Continuous mode: core.sim.loop.run as Python; returns (log, events, t_end)."""
     table = noise_table(s.noise, s.sim.t_max)
     log = _new_log(int(math.ceil(s.sim.t_max / s.sim.dt)) + 4)
     events = np.full(len(EVENTS), NAN)
@@ -125,7 +125,7 @@ def _run_zoh(s: Scenario):
     ZOH-mode loop around the onboard runtime; returns (log, controller state).
 
     The same ControllerRuntime as the node (input checks, fix tracking, safe states)
-    is fed by the USBL model of core.usbl_sim (ideal, or a real one with usbl.rate_hz).
+    is fed by the USBL model of core.models.usbl_sim (ideal, or a real one with usbl.rate_hz).
     """
     noise = noise_table(s.noise, s.sim.t_max)
     Tc = 1.0 / s.sim.control_rate_hz
@@ -163,6 +163,6 @@ def _run_zoh(s: Scenario):
         if cs.sup.stage not in ACTIVE or t >= s.sim.t_max - 1e-9:
             return log[:k + 1], cs
         x_prev, t_prev = xl, t
-        for i in range(n_sub):  # the current held over each substep (core.current)
+        for i in range(n_sub):  # the current held over each substep (core.laws.current)
             x = rk4_plant(x, res.tau, h, s, current_at(s.current, t + i * h))
     return log[:n_ticks], rt.cs  # pragma: no cover

@@ -3,15 +3,15 @@ One-shot stage switching and stop (Sec. 1: no switching back), and safety states
 
 The decisions themselves (`switch`, `homing_step`, `crosses`) are jitable, on integer
 stage codes: the same source runs in `step` and `controller.advance_homing`, in the
-continuous loop of core.loop and in the numba kernel compiled from it.
+continuous loop of core.sim.loop and in the numba kernel compiled from it.
 """
 
 from dataclasses import dataclass, replace
 from enum import Enum
 
 from .approach import choose_side, hand_over as hand_over_due
-from .jit import jitable
-from .params import Supervisor
+from ..jit import jitable
+from ..params import Supervisor
 
 
 class Stage(str, Enum):
@@ -27,7 +27,7 @@ class Stage(str, Enum):
     FAULT = 'fault'
 
 
-# DECLINED (core.current): holding off outside the switch circle, resumes by itself.
+# DECLINED (core.laws.current): holding off outside the switch circle, resumes by itself.
 ACTIVE = (Stage.HOMING, Stage.STAGE1, Stage.STAGE2, Stage.DECLINED)
 
 # Stage codes: what compiled code, the simulators' logs and docking/state carry.
@@ -37,9 +37,9 @@ STAGE_CODE = {Stage.IDLE: IDLE, Stage.STAGE1: STAGE1, Stage.STAGE2: STAGE2,
               Stage.HOMING: HOMING, Stage.DECLINED: DECLINED}
 STAGE_OF = {code: stage for stage, code in STAGE_CODE.items()}
 
-# Per-run events of a campaign (core.batch, core.batch_py): times [s] (NaN where an
+# Per-run events of a campaign (core.sim.batch, core.sim.batch_py): times [s] (NaN where an
 # event did not happen), final stage code, baseline crossings, stage code at the first;
-# t_decline: the first decline (core.current), min_range_declined: the smallest true
+# t_decline: the first decline (core.laws.current), min_range_declined: the smallest true
 # range to the dock [m] while declined (NaN: never declined).
 EVENTS = ('t_handover', 't_switch', 't_dock', 't_end', 'stage', 'crossings',
           'crossing_stage', 't_decline', 'min_range_declined')
@@ -80,7 +80,7 @@ def abort(s: SupervisorState, t: float, why: str) -> SupervisorState:
 
 
 def decline(s: SupervisorState, t: float, why: str) -> SupervisorState:
-    """Decline the approach from homing or stage 1 (core.current): hold off, report why."""
+    """Decline the approach from homing or stage 1 (core.laws.current): hold off, report why."""
     if s.stage not in (Stage.HOMING, Stage.STAGE1):
         return s
     return replace(s, stage=Stage.DECLINED, reason=why)
@@ -124,7 +124,7 @@ def step(s: SupervisorState, range_m: float, t: float, p: Supervisor) -> Supervi
 @jitable(inline='always')
 def homing_step(side: float, settling: bool, t_l, t_r, l_x_bar: float, l_y_bar: float, ap):
     """
-    Return (side, hand over now?) of the homing leg (core.approach), fixes t_l, t_r [m].
+    Return (side, hand over now?) of the homing leg (core.laws.approach), fixes t_l, t_r [m].
 
     The side follows the fixes from the first one while settling, then stays; the
     hand-over is one-shot and never while settling.

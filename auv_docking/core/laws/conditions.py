@@ -7,8 +7,8 @@ bound on K1 each implies, so a user sees how far a gain set is from the proof's 
 
 import math
 
-from .params import Scenario
-from .usbl import baseline
+from ..models.usbl import baseline
+from ..params import Scenario
 
 
 def check_gains(s: Scenario, eps_1: float = 0.0, eps_s: float = 0.0) -> dict:

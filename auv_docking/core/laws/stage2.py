@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import math
 from typing import NamedTuple
 
-from .jit import jitable
-from .params import Stage2, Vehicle
 from .stage1 import alpha_1
+from ..jit import jitable
+from ..params import Stage2, Vehicle
 
 
 @jitable
@@ -118,7 +118,7 @@ def references(t_l, t_r, u: float, v: float, w: float, l_d, g: Stage2) -> Stage2
     Return z6, z7, v_d2, omega_d2, their derivatives, z8, z9 and R_a^T z6 (Sec. 3.2).
 
     u, v [m/s], w [rad/s]: the body velocity the law sees (over ground); l_d = (l_xd,
-    l_xd_dot, l_xd_ddot). Shared by eqs. (29)-(32) and core.current's compensated law.
+    l_xd_dot, l_xd_ddot). Shared by eqs. (29)-(32) and core.laws.current's compensated law.
     """
     l_x, l_y = distances(t_l, t_r)
     a1 = alpha_1(t_l, t_r)
@@ -161,7 +161,7 @@ def stage2_law_c(t_l, t_r, u: float, v: float, w: float, cb, psi_hat_v, psi_hat_
     Return the stage-2 terms, eqs. (29)-(32), with the current c_b (body) compensated.
 
     u, v: over-ground body velocity [m/s]; cb: the current in the body frame [m/s]
-    (core.current); damping cancellation and the regressor of (31) on
+    (core.laws.current); damping cancellation and the regressor of (31) on
     nu_r = nu - c_b, plus -M S(w) c_b (the current's turn in the body frame).
     """
     r = references(t_l, t_r, u, v, w, l_d, g)

@@ -8,7 +8,7 @@ frame: a = distance ahead of the dock along the approach path (= l_x), b = l_y.
 Homing (stage 'homing') runs the unchanged `stage1_law` on the fixes of a virtual
 station: the real one turned by 180 deg and moved `lateral_offset` w to the vehicle's
 side sigma = sign(l_y), which follows the fixes for the first `side_settle` seconds
-(while the station observer's running mean settles, core.observer) and is then fixed
+(while the station observer's running mean settles, core.laws.observer) and is then fixed
 for good. Its docking path is the line
 b = sigma w travelled towards +a: the vehicle passes beside the station, never across
 the transponder baseline, and leaves it behind. With n = (t_l - t_r)/L_t the virtual
@@ -34,9 +34,9 @@ Everything uses the body-frame fixes and the body velocities only.
 
 import math
 
-from .jit import jitable
 from .stage1 import stage1_law
 from .stage2 import distances
+from ..jit import jitable
 
 
 @jitable

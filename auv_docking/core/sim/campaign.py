@@ -14,12 +14,12 @@ import signal
 
 import numpy as np
 
-from . import supervisor as sup
 from .batch import simulate_batch, start_batch
 from .batch_py import needs_python_engine, simulate_runs
-from .params import Scenario
 from .simulate import final_errors
-from .usbl import dock_position
+from ..laws import supervisor as sup
+from ..models.usbl import dock_position
+from ..params import Scenario
 
 # Outcome codes of a run.
 DOCKED, NEVER_SWITCHED, NOT_DOCKED, FAULT, DECLINED = 0, 1, 2, 3, 4
@@ -92,7 +92,7 @@ def classify(res: dict) -> np.ndarray:
     out = np.full(res['stage'].shape, NEVER_SWITCHED)
     out[np.isfinite(res['t_switch'])] = NOT_DOCKED
     out[res['stage'] == sup.DOCKED] = DOCKED
-    out[res['stage'] == sup.DECLINED] = DECLINED  # ended declined (core.current): held off
+    out[res['stage'] == sup.DECLINED] = DECLINED  # ended declined (core.laws.current): held off
     fault = (res['stage'] == sup.FAULT) | ~np.all(np.isfinite(res['final']), axis=1)
     out[fault] = FAULT
     return out

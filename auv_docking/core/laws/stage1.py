@@ -9,8 +9,8 @@ The commands are tau_u [N] (eq. (9)) and tau_w [N m] (eq. (15)); tau_v = 0.
 import math
 from typing import NamedTuple
 
-from .jit import jitable
-from .params import Stage1, Vehicle
+from ..jit import jitable
+from ..params import Stage1, Vehicle
 
 
 class Stage1Terms(NamedTuple):

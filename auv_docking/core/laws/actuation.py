@@ -9,8 +9,8 @@ y_dot = w_c (x - y), applied sat(y).
 
 import math
 
-from .jit import is_choice, jitable
-from .params import Actuation
+from ..jit import is_choice, jitable
+from ..params import Actuation
 
 
 @jitable

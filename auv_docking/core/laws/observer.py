@@ -6,7 +6,7 @@ station axes by tens of degrees from one fix to the next: the measured l_x at 25
 off by metres, the stage-2 profile starts from that value, and near the dock the
 noisy range lets the vehicle run through the station. The station is rigid and fixed
 in the world, so seen from the body its midpoint t_s = (t_l + t_r)/2 moves as
-    t_s_dot = -S(w) t_s - v                 (as each transponder, core.fixes)
+    t_s_dot = -S(w) t_s - v                 (as each transponder, core.models.fixes)
 and its baseline t_l - t_r = L_t (cos b, sin b) only turns:  b_dot = -w.
 A constant-gain observer on these exact kinematics, fed with the latest fixes
 (t_s_m, b_m), body velocities (u, v, w) and the known baseline L_t:
@@ -27,7 +27,7 @@ TAU0 of fixes), and settles to k after 1/k - TAU0: a Kalman filter's start from 
 unknown state, with its steady gain thereafter.
 
 A rate of 0 leaves that part as measured; both 0 (the default) is the paper (off).
-Continuous mode integrates (c, b) with the plant (core.loop); the discrete
+Continuous mode integrates (c, b) with the plant (core.sim.loop); the discrete
 controller (controller.step) propagates (c, b) exactly over its period h with the
 velocity averaged over the period, then blends with g = 1 - exp(-k(tau) h), the exact
 solution of the correction for a fix held over h.
@@ -36,10 +36,10 @@ solution of the correction for a fix held over h.
 import math
 from typing import NamedTuple
 
-from .fixes import propagate
-from .geometry import wrap_angle
-from .jit import jitable
-from .usbl import from_single, Measurement
+from ..geometry import wrap_angle
+from ..jit import jitable
+from ..models.fixes import propagate
+from ..models.usbl import from_single, Measurement
 
 TAU0 = 0.1  # [s] weight of the first fix in the running mean of the start
 

@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from .geometry import world_to_body, wrap_angle
-from .params import Scenario
 from .usbl import (baseline, direction_of_arrival, from_single, measure, noise_row,
                    noise_table, to_single, transponders_body)
+from ..geometry import world_to_body, wrap_angle
+from ..params import Scenario
 
 
 @dataclass(frozen=True)

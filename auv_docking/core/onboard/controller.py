@@ -3,23 +3,23 @@ The two-stage docking controller as a pure, discrete-time step (what the node ru
 
 `law` evaluates the active stage's law; `step` adds the supervisor, the stage-2
 profile, the adaptation (explicit Euler over the step) and the actuation stage. The
-offline continuous loop (core.loop) calls the same law functions inside RK4 instead.
+offline continuous loop (core.sim.loop) calls the same law functions inside RK4 instead.
 """
 
 from dataclasses import dataclass, replace
 import math
 
-from . import actuation
-from . import approach
-from . import current as cur
-from . import observer
-from . import supervisor as sup
-from .params import Scenario
-from .stage1 import stage1_law
-from .stage2 import distances, initial_estimates, Profile, stage2_law
-from .supervisor import Stage, SupervisorState
-from .usbl import baseline, Measurement, range_to_dock
-from .vehicle import psi_v_true, psi_w_true
+from ..laws import actuation
+from ..laws import approach
+from ..laws import current as cur
+from ..laws import observer
+from ..laws import supervisor as sup
+from ..laws.stage1 import stage1_law
+from ..laws.stage2 import distances, initial_estimates, Profile, stage2_law
+from ..laws.supervisor import Stage, SupervisorState
+from ..models.usbl import baseline, Measurement, range_to_dock
+from ..models.vehicle import psi_v_true, psi_w_true
+from ..params import Scenario
 
 ZERO3 = (0.0, 0.0, 0.0)
 
@@ -126,7 +126,7 @@ def law_current(stage: Stage, m: Measurement, t: float, cs: ControllerState, s: 
 
 def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     """
-    Return the state after the current estimator has seen m at t [s] (core.current).
+    Return the state after the current estimator has seen m at t [s] (core.laws.current).
 
     The wrench applied over the period is the last one sent; after a gap longer than
     safety.velocity_timeout (a safe state) the velocity part restarts from m, the

@@ -1,0 +1,1 @@
+"""The laws: stage 1, stage 2, the supervisor, the observer, currents, actuation, gains."""

@@ -1,0 +1,1 @@
+"""The onboard runtime: the discrete controller step and the checks around it."""

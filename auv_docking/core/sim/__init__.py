@@ -1,0 +1,1 @@
+"""The simulators: the continuous loop, simulate(), the numba batch kernel, campaigns."""
