@@ -558,3 +558,28 @@ def test_lead_limit_closes_at_its_speed(lead):
         else:
             assert top > 2.0
 
+
+def test_step_integrates_the_rates_with_inputs_linear_in_time():
+    """
+    Check cur.step (vehicle.rk4 on substeps) against 4000 midpoint steps of cur.rates.
+
+    The inputs move linearly from m0 to m1 over the period, the bearing across +-pi the
+    short way. Broken on purpose once (the inputs held at m0): it failed.
+    """
+    veh = S.vehicle
+    o = (0.8, -0.1, 0.05, -0.12)
+    m0, m1 = (0.9, 0.05, 0.2, math.pi - 0.05), (0.7, -0.15, -0.1, -math.pi + 0.1)
+    tau, h = (250.0, -30.0, 120.0), 0.07
+    got = cur.step(o, m0, m1, tau, h, veh, E)
+    b1 = m1[3] + 2.0 * math.pi
+    n = 4000
+    x = list(o)
+    for i in range(n):
+        r = (i + 0.5) / n
+        m = [a + r * (z - a) for a, z in zip(m0[:3] + (m0[3],), m1[:3] + (b1,))]
+        xm = [a + 0.5 * h / n * d for a, d in zip(
+            x, cur.rates(x, *[a + i / n * (z - a) for a, z in zip(m0[:3], m1[:3])], tau,
+                         m0[3] + i / n * (b1 - m0[3]), veh, E))]
+        x = [a + h / n * d for a, d in zip(x, cur.rates(xm, *m[:3], tau, m[3], veh, E))]
+    assert got == pytest.approx(x, abs=1e-8, rel=1e-8)
+    assert len(got) == 4

@@ -72,6 +72,7 @@ from .stage1 import alpha_1, Stage1Terms
 from .stage2 import distances, stage2_law_c  # noqa: F401 (stage2_law_c: its home is stage 2)
 from .supervisor import DECLINED
 from ..jit import jitable
+from ..models.vehicle import rk4
 
 REASON = 'current_exceeds_authority'
 SUBSTEP = 0.02  # [s] longest RK4 substep of the discrete estimator
@@ -165,38 +166,28 @@ def _unwrap(a: float, ref: float) -> float:
     return a - 2.0 * math.pi * math.floor((a - ref + math.pi) / (2.0 * math.pi))
 
 
-@jitable
+def _held_rates(x, t: float, p, s, x_dot):
+    """Write `rates` at t [s] into the period into x_dot, inputs linear in t (rk4's f)."""
+    m0, m1, tau, h = p
+    u, v, w, b = (a + t / h * (z - a) for a, z in zip(m0, m1))
+    x_dot[:] = rates(x, u, v, w, tau, b, s[0], s[1])
+
+
 def step(o, m0, m1, tau, h: float, veh, e):
     """
     Return the estimator state after h [s], inputs linear from m0 to m1, tau held.
 
     m0, m1 = (u, v, w, b) at the start and the end of the period (measured over-ground
-    velocity and baseline bearing); RK4 on substeps of at most SUBSTEP.
+    velocity and baseline bearing); the one RK4 (vehicle.rk4) on substeps of at most SUBSTEP.
     """
     n = max(1, int(math.ceil(h / SUBSTEP - 1e-9)))
     dt = h / n
-    b1 = _unwrap(m1[3], m0[3])
-    x0, x1, x2, x3 = o[0], o[1], o[2], o[3]
+    p = (m0, (*m1[:3], _unwrap(m1[3], m0[3])), tau, h)
+    x, k1, w = list(o[:4]), [0.0] * 4, [[0.0] * 4 for _ in range(4)]
     for i in range(n):
-        r0, rh, r1 = i / n, (i + 0.5) / n, (i + 1.0) / n
-        ua, va, wa, ba = (m0[0] + r0 * (m1[0] - m0[0]), m0[1] + r0 * (m1[1] - m0[1]),
-                          m0[2] + r0 * (m1[2] - m0[2]), m0[3] + r0 * (b1 - m0[3]))
-        um, vm, wm, bm = (m0[0] + rh * (m1[0] - m0[0]), m0[1] + rh * (m1[1] - m0[1]),
-                          m0[2] + rh * (m1[2] - m0[2]), m0[3] + rh * (b1 - m0[3]))
-        ub, vb, wb, bb = (m0[0] + r1 * (m1[0] - m0[0]), m0[1] + r1 * (m1[1] - m0[1]),
-                          m0[2] + r1 * (m1[2] - m0[2]), m0[3] + r1 * (b1 - m0[3]))
-        k1 = rates((x0, x1, x2, x3), ua, va, wa, tau, ba, veh, e)
-        k2 = rates((x0 + 0.5 * dt * k1[0], x1 + 0.5 * dt * k1[1], x2 + 0.5 * dt * k1[2],
-                    x3 + 0.5 * dt * k1[3]), um, vm, wm, tau, bm, veh, e)
-        k3 = rates((x0 + 0.5 * dt * k2[0], x1 + 0.5 * dt * k2[1], x2 + 0.5 * dt * k2[2],
-                    x3 + 0.5 * dt * k2[3]), um, vm, wm, tau, bm, veh, e)
-        k4 = rates((x0 + dt * k3[0], x1 + dt * k3[1], x2 + dt * k3[2], x3 + dt * k3[3]),
-                   ub, vb, wb, tau, bb, veh, e)
-        x0 += dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        x1 += dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        x2 += dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-        x3 += dt / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-    return x0, x1, x2, x3
+        _held_rates(x, i * dt, p, (veh, e), k1)
+        rk4(_held_rates, x, i * dt, dt, p, (veh, e), k1, w, x)
+    return tuple(x)
 
 
 @jitable
