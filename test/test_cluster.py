@@ -405,6 +405,9 @@ def test_cli_scheduler_lost_mid_campaign(tmp_path):
     the line was 'task ... failed: FutureCancelledError: ...' and the match failed.
     """
     from distributed import Client
+    # The kernel into its cache first: on a fresh cache the worker's compile (5 min under
+    # load) outlasted the wait for a task below once (pytest -n 2, session 9).
+    run_campaign(load_scenario(CFG, SETS), 2, SEED, RING)
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED='1')
     sched_file = tmp_path / 'scheduler.json'
     dask = [sys.executable, '-m', 'distributed.cli.dask_scheduler']
