@@ -162,7 +162,7 @@ class Current:
 @dataclass(frozen=True)
 class Estimator:
     """
-    Onboard current estimate, counteraction and safe decline (core.models.ocean); off = paper.
+    Onboard current estimate, counteraction and safe decline (core.laws.current); off = paper.
 
     The controller's own: it estimates the current from its fixes, over-ground body
     velocities, the applied wrench and the vehicle model; it never reads `current.*`.

@@ -64,7 +64,7 @@ def controller_scenario(s: Scenario) -> Scenario:
     """
     Return the scenario the controller runs on: the plant's current removed.
 
-    The current is the plant's truth (core.laws.current): a controller that read it would
+    The current is the plant's truth (core.models.ocean): a controller that read it would
     know what a vehicle cannot; it estimates it instead (estimator section).
     """
     return s if s.current == Current() else replace(s, current=Current())

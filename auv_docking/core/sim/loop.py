@@ -11,15 +11,15 @@ happens on step boundaries. Vectors are lists in Python, arrays compiled (`jit.b
 the arithmetic and its order are the same, so both give the same numbers.
 
 Augmented state X (NX numbers), with the offset of each part:
-    PLANT    x = [p_x, p_y, psi, u, v, w] (core.models.vehicle)          6
-    PSI_V    psi_hat_v, stage-2 estimates of psi_v                 4
-    PSI_W    psi_hat_w                                             2
-    FILTER   actuation filter state y [N, N, N m]                  3
-    L_X_BAR  homing's low-passed l_x [m] (core.laws.approach)           1
-    L_Y_BAR  homing's low-passed |l_y| [m]                         1
-    OBS      station observer c_x, c_y [m], b [rad] (core.laws.observer) 3
-    CUR      current estimator u_hat, v_hat [m/s], c_sx, c_sy [m/s]  4
-             (core.laws.current: predicted over-ground velocity, station-frame current)
+    PLANT    x = [p_x, p_y, psi, u, v, w] (models.vehicle)             6
+    PSI_V    psi_hat_v, stage-2 estimates of psi_v                     4
+    PSI_W    psi_hat_w                                                 2
+    FILTER   actuation filter state y [N, N, N m]                      3
+    L_X_BAR  homing's low-passed l_x [m] (laws.approach)               1
+    L_Y_BAR  homing's low-passed |l_y| [m]                             1
+    OBS      station observer c_x, c_y [m], b [rad] (laws.observer)    3
+    CUR      current estimator u_hat, v_hat [m/s], c_sx, c_sy [m/s]    4
+             (laws.current: predicted over-ground velocity, station-frame current)
 A part that is off (no filter, no observer, not homing) keeps its value. Without the
 estimator X ends before CUR (`state_size`), and compiled, `jit.is_enabled` makes the
 estimator's branches constants: the kernel without it is compiled without them.

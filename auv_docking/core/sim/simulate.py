@@ -163,6 +163,6 @@ def _run_zoh(s: Scenario):
         if cs.sup.stage not in ACTIVE or t >= s.sim.t_max - 1e-9:
             return log[:k + 1], cs
         x_prev, t_prev = xl, t
-        for i in range(n_sub):  # the current held over each substep (core.laws.current)
+        for i in range(n_sub):  # the current held over each substep (core.models.ocean)
             x = rk4_plant(x, res.tau, h, s, current_at(s.current, t + i * h))
     return log[:n_ticks], rt.cs  # pragma: no cover
