@@ -71,9 +71,10 @@ LAYERS = {'core': 0, 'config': 1, 'drivers': 1, 'ros': 2, 'records': 2, 'bags': 
 PACKAGE = CORE.parent
 
 
-def package_imports(path):
-    """Return the auv_docking parts (core, ros, ...) a package file imports from."""
-    parts = path.relative_to(PACKAGE).with_suffix('').parts
+def package_imports(path, root=PACKAGE):
+    """Return the parts of root (its modules and folders) a file below root imports from."""
+    parts = path.relative_to(root).with_suffix('').parts
+    prefix = '.'.join(root.relative_to(PACKAGE.parent).parts) + '.'
     out = set()
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         if isinstance(node, ast.ImportFrom):
@@ -81,10 +82,12 @@ def package_imports(path):
                 base = list(parts[:-1])[:len(parts) - node.level]
                 mod = base + (node.module.split('.') if node.module else [])
             else:
-                mod = (node.module or '').split('.')[1:] if (
-                    node.module or '').startswith('auv_docking.') else []
+                m = node.module or ''
+                mod = m[len(prefix):].split('.') if m.startswith(prefix) else []
             if mod:
                 out.add(mod[0])
+            elif node.level:  # from . import a, b at the top of root
+                out.update(a.name for a in node.names)
     return out
 
 
@@ -109,18 +112,6 @@ CORE_LAYERS = {'params': 0, 'jit': 0, 'geometry': 0, 'models': 1, 'laws': 2, 'on
                'sim': 4}
 
 
-def core_part_imports(path):
-    """Return the parts of core/ (params, laws, sim, ...) a core file imports from."""
-    parts = path.relative_to(CORE).with_suffix('').parts
-    out = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.ImportFrom) and node.level:
-            base = list(parts[:-1])[:len(parts) - node.level]
-            mod = base + (node.module.split('.') if node.module else [])
-            out.update(mod[:1] if mod else [a.name for a in node.names])
-    return out
-
-
 @pytest.mark.parametrize('path', core_files(), ids=lambda p: str(p.relative_to(CORE)))
 def test_core_folders_import_downwards(path):
     """
@@ -132,7 +123,7 @@ def test_core_folders_import_downwards(path):
     own = path.relative_to(CORE).with_suffix('').parts[0]
     if own == '__init__':
         return
-    bad = sorted(m for m in core_part_imports(path) - {own}
+    bad = sorted(m for m in package_imports(path, CORE) - {own}
                  if CORE_LAYERS[m] >= max(CORE_LAYERS[own], 1))
     assert not bad, f'core/{path.relative_to(CORE)} ({own}) imports {bad}'
 
