@@ -11,4 +11,7 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -r requirements-ros.txt -r requirements-dev.txt
+# setuptools packs whatever build/lib holds into the wheel: a module since moved or
+# removed (core/'s flat files before its folders) would be installed again.
+rm -rf build
 .venv/bin/python -m pip install -q .
