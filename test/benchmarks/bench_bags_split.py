@@ -2,7 +2,7 @@
 Benchmark: reading a split bag (5 files) against the same bag in one file, same run.
 
     PYTHONPATH=. python test/benchmarks/bench_bags_split.py [--messages 1000000] [--quick]
-                                                             [--repeat 3] [--json]
+                                                             [--repeat 5] [--json]
 
 Writes MESSAGES messages (usbl/left, usbl/right, nav/twist, cmd/wrench of a 1 kHz
 closed loop's shape, packed by ros.cdr) with our BagWriter into one file and into five
@@ -17,6 +17,7 @@ for test/benchmarks/report.py.
 """
 
 import argparse
+import gc
 import json
 import math
 from pathlib import Path
@@ -65,6 +66,7 @@ def _inputs(bag) -> int:
 
 
 def _timed(fn, bag):
+    gc.collect()  # each read starts from the same heap, not the previous read's garbage
     c0, w0 = time.process_time(), time.perf_counter()
     n = fn(bag)
     return time.process_time() - c0, time.perf_counter() - w0, n
@@ -112,7 +114,7 @@ def main():
     p.add_argument('--json', action='store_true', help='print one JSON object last')
     args = p.parse_args()
     n = args.messages or (200_000 if args.quick else 1_000_000)
-    repeat = args.repeat or (2 if args.quick else 3)
+    repeat = args.repeat or (2 if args.quick else 5)
     tmp = Path(tempfile.mkdtemp(prefix='bench_bags_split_'))
     try:
         bags, n_files = {}, {}
