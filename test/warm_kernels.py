@@ -1,7 +1,7 @@
 """
 Compile the numba kernels into their cache before the suite runs (scripts/test.sh).
 
-A cold cache costs about a minute of one core per kernel (estimator off and on), and the
+A cold cache costs 1.5-2.5 min of one core per kernel (estimator off and on), and the
 first tests that run a campaign would wait for it one after the other. Here both are
 compiled at once, one process each, so the suite starts with a warm cache. Nothing is
 tested: a kernel already cached is loaded in a second.

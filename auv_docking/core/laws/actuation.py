@@ -73,7 +73,7 @@ def filter_step(tau_cmd, y, dt: float, a: Actuation):
     return low_pass(y[0], x[0], k), low_pass(y[1], x[1], k), low_pass(y[2], x[2], k)
 
 
-@jitable(inline='always')
+@jitable
 def plant_wrench(tau, plant):
     """
     Return the wrench the plant's thrusters give for the applied tau (a params.Plant).

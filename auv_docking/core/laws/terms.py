@@ -23,13 +23,13 @@ NAN = math.nan
 NONE = (NAN,) * len(TERMS)
 
 
-@jitable(inline='always')
+@jitable
 def stage1_terms(a):
     """Return the TERMS of Stage1Terms a (NaN for stage 2's)."""
     return (a.z1, a.z2, a.z3[0], a.z3[1], a.z4, NAN, NAN, NAN, NAN, NAN, NAN, NAN)
 
 
-@jitable(inline='always')
+@jitable
 def stage2_terms(b, l_xd: float):
     """Return the TERMS of Stage2Terms b with its reference l_xd [m] (NaN for stage 1's)."""
     return (NAN, NAN, NAN, NAN, NAN, b.z6[0], b.z6[1], b.z7, b.z8[0], b.z8[1], b.z9, l_xd)

@@ -5,8 +5,8 @@ The kernel `run_one` is `core.sim.loop.run`, the continuous loop `simulate()` ru
 compiled with everything it calls (`jit.jitable`). Its helpers are inlined into it at
 numba IR level (`inline='always'`): a call copies the scenario tuple, which cost a
 third of the run time. It is compiled once per value of estimator.enabled (the flag
-is in the tuple's type: jit.is_enabled, jit.specialise), about a minute each from a
-cold cache here, cached after. Arrays in the hot loop are few (the noise row and the
+is in the tuple's type: jit.is_enabled, jit.specialise), 1.5-2.5 min of one core
+each from a cold cache, cached after. Arrays in the hot loop are few (the noise row and the
 estimates go as tuples): each use of an array updates its reference count, and that
 was ~40 % of the kernel's time. Numpy error model: a division by zero gives inf, which
 ends the run as a fault, rather than raising. Runs are spread over threads that release

@@ -85,7 +85,7 @@ def range_of(X, m, s) -> float:
     return range_to_dock(m.t_l, m.t_r)
 
 
-@jitable(inline='always')
+@jitable
 def psi_hat(X):
     """Return the stage-2 estimates (psi_hat_v, psi_hat_w) in X as tuples (no array views)."""
     return (X[PSI_V], X[PSI_V + 1], X[PSI_V + 2], X[PSI_V + 3]), (X[PSI_W], X[PSI_W + 1])
