@@ -9,6 +9,8 @@ from contextlib import contextmanager
 import itertools
 import os
 from pathlib import Path
+import random
+import socket
 import threading
 import time
 
@@ -82,6 +84,24 @@ def call(client, request, timeout: float = 10.0):
     fut = client.call_async(request)
     wait_until(fut.done, timeout, f'response of {client.srv_name}')
     return fut.result()
+
+
+def free_udp_port() -> int:
+    """
+    Return a loopback UDP port in [6000, 7000) that was free a moment ago.
+
+    Below 7000 it is no port Fast DDS uses (participants bind the first free one from
+    7000 up, domains 7400 + 250 d on), so usbl_driver's configure warns of none. Raises
+    RuntimeError when 200 ports tried at random are all taken.
+    """
+    for port in random.sample(range(6000, 7000), 200):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind(('127.0.0.1', port))
+            except OSError:
+                continue
+            return port
+    raise RuntimeError('no free UDP port in [6000, 7000)')
 
 
 def catches_signal(pid: int, sig) -> bool:

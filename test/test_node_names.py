@@ -53,20 +53,6 @@ def test_the_controller_refuses_a_bad_remap_in_one_line(tmp_path, rule):
     assert line.startswith(f'error: --remap {rule!r}: {REMAPS[rule]}'), line
 
 
-def _udp_port():
-    """Return a free UDP port below 7000 (no Fast DDS port: no WARN on stderr)."""
-    import random
-    import socket
-    for port in random.sample(range(6000, 7000), 200):
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            try:
-                s.bind(('127.0.0.1', port))
-            except OSError:
-                continue
-            return port
-    raise AssertionError('no free UDP port in [6000, 7000)')
-
-
 @pytest.mark.ros
 @pytest.mark.parametrize('topic, why', [
     ('bad name', 'must not contain characters other than alphanumerics'),
@@ -75,7 +61,8 @@ def _udp_port():
 ])
 def test_the_driver_names_a_bad_heading_topic(tmp_path, topic, why):
     """Check usbl_driver -p heading_topic:=BAD: exit 2, one line with the name and why."""
-    r = _node(tmp_path, '-p', 'transport:=udp', '-p', f'port:={_udp_port()}', '-p',
+    from ros_util import free_udp_port
+    r = _node(tmp_path, '-p', 'transport:=udp', '-p', f'port:={free_udp_port()}', '-p',
               f'heading_topic:={topic}', exe='auv_docking.nodes.usbl_driver')
     line = _one_error_line(r)
     assert line.startswith(f"error: heading_topic '{topic.strip(chr(34))}': not a ROS "

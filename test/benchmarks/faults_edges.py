@@ -15,24 +15,10 @@ Each area is a function (c, fc), as in faults_trust.py. Areas:
 """
 
 from pathlib import Path
-import socket
 
 ROOT = Path(__file__).resolve().parents[2]
 NODES = {'docking_controller': ['-p', 'autostart:=false'],
          'usbl_driver': ['-p', 'transport:=udp', '-p', 'port:=PORT']}
-
-
-def _free_udp_port() -> int:
-    """Return a free UDP port below 7000 (no Fast DDS port, so no configure WARN)."""
-    import random
-    for port in random.sample(range(6000, 7000), 200):
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            try:
-                s.bind(('127.0.0.1', port))
-            except OSError:
-                continue
-            return port
-    raise RuntimeError('no free UDP port in [6000, 7000)')
 
 
 def _node_run(fc, node, ros_args, env=None, timeout=60):
@@ -42,8 +28,9 @@ def _node_run(fc, node, ros_args, env=None, timeout=60):
     The driver's port is a free one below 7000; if another program took it between the
     check and the driver's bind (its own one line), the run is tried on another port.
     """
+    from ros_util import free_udp_port
     for _ in range(3):
-        base = [f'port:={_free_udp_port()}' if a == 'port:=PORT' else a for a in NODES[node]]
+        base = [f'port:={free_udp_port()}' if a == 'port:=PORT' else a for a in NODES[node]]
         r = fc.run([str(fc.BIN / node), '--ros-args', *base, *ros_args],
                    env=fc.env(**(env or {})), timeout=timeout)
         if 'cannot bind UDP' not in r.stderr:
