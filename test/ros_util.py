@@ -1,6 +1,9 @@
 """
 Real-DDS test helpers: a private context per test, an executor in a daemon thread, waits.
 
+Also what /proc says of a process (its children, alive, a signal caught) and a free UDP
+port for the driver.
+
 Every graph gets its own ROS_DOMAIN_ID (from a per-process range) and LOCALHOST
 discovery; waits are on conditions with timeouts, never fixed sleeps.
 """
@@ -113,3 +116,25 @@ def catches_signal(pid: int, sig) -> bool:
     except OSError:
         pass
     return False
+
+
+def child_pids(pid: int) -> list:
+    """Return the pids whose parent is pid (from /proc)."""
+    out = []
+    for d in Path('/proc').iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1]) == pid:
+                    out.append(int(d.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def alive(pid: int) -> bool:
+    """Tell whether process pid exists and is no zombie (from /proc/PID/stat)."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != 'Z'

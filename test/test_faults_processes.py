@@ -19,7 +19,7 @@ import sys
 import time
 
 import pytest
-from ros_util import next_domain_id, wait_until
+from ros_util import alive, child_pids, next_domain_id, wait_until
 
 pytestmark = pytest.mark.ros
 BIN = Path(sys.executable).parent
@@ -38,27 +38,6 @@ def _tool(name):
     if not exe.is_file():
         pytest.skip(f'{name} is not installed next to {sys.executable}')
     return [str(exe)]
-
-
-def _children(pid: int) -> list:
-    """Return the pids whose parent is pid (from /proc)."""
-    out = []
-    for d in Path('/proc').iterdir():
-        if d.name.isdigit():
-            try:
-                if int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1]) == pid:
-                    out.append(int(d.name))
-            except (OSError, IndexError, ValueError):
-                pass
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != 'Z'
 
 
 def _start(tmp_path, args, **env):
@@ -84,15 +63,15 @@ def test_no_node_outlives_a_sigkill_of_the_harness(tmp_path):
     """Check SIGKILL of docking_scenario --processes: its nodes are gone within 2 s."""
     p = _start(tmp_path, ['--processes'])
     try:
-        wait_until(lambda: len(_children(p.pid)) >= 3, 60.0, 'three node processes')
-        kids = _children(p.pid)
+        wait_until(lambda: len(child_pids(p.pid)) >= 3, 60.0, 'three node processes')
+        kids = child_pids(p.pid)
         p.kill()
         p.wait()
         t0 = time.monotonic()
-        wait_until(lambda: not any(_alive(k) for k in kids), 2.0, 'the nodes to die')
+        wait_until(lambda: not any(alive(k) for k in kids), 2.0, 'the nodes to die')
         assert time.monotonic() - t0 <= 2.0
     finally:
-        for k in _children(p.pid):
+        for k in child_pids(p.pid):
             os.kill(k, signal.SIGKILL)
     # the next run removes the killed harness's folder
     r = subprocess.run(_tool('docking_scenario') + ['--set', 'sim.t_max=1.0'],
@@ -111,7 +90,7 @@ def test_a_signal_to_the_group_is_one_line_and_a_readable_bag(tmp_path, sig, cod
     p = _start(tmp_path, ['--processes', '--bag', str(bag)], AUV_DOCKING_NODE_LOGS=str(logs),
                ROS_DOMAIN_ID=str(domain))
     if when == 'start-up':
-        wait_until(lambda: len(_children(p.pid)) >= 1, 60.0, 'the first node process')
+        wait_until(lambda: len(child_pids(p.pid)) >= 1, 60.0, 'the first node process')
     else:
         _wait_for_commands(domain, p)
     os.killpg(p.pid, sig)

@@ -46,7 +46,7 @@ sys.path.insert(0, str(ROOT / 'test'))
 
 import faults_edges  # noqa: E402
 import faults_trust  # noqa: E402
-from ros_util import catches_signal  # noqa: E402
+from ros_util import alive, catches_signal, child_pids  # noqa: E402
 
 BIN = Path(sys.executable).parent
 LO, _, HI = os.environ.get('AUV_DOCKING_TEST_DOMAINS', '140-149').partition('-')
@@ -443,25 +443,6 @@ def _driver_diag():
 
 # --- processes -------------------------------------------------------------------------
 
-def _children(pid):
-    out = []
-    for d in Path('/proc').iterdir():
-        if d.name.isdigit():
-            try:
-                if int((d / 'stat').read_text().rsplit(')', 1)[1].split()[1]) == pid:
-                    out.append(int(d.name))
-            except (OSError, IndexError, ValueError):
-                pass
-    return out
-
-
-def _alive(pid):
-    try:
-        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0] != 'Z'
-    except OSError:
-        return False
-
-
 def _wait(pred, timeout):
     ev = threading.Event()
     end = time.monotonic() + timeout
@@ -485,18 +466,18 @@ def _leftover():
 def processes(c: Campaign):
     def sigkill():
         p = _scenario(['--processes'])
-        if not _wait(lambda: len(_children(p.pid)) >= 3, 90):
+        if not _wait(lambda: len(child_pids(p.pid)) >= 3, 90):
             p.kill()
             return False, 'nodes never started'
-        kids = _children(p.pid)
+        kids = child_pids(p.pid)
         t0 = time.monotonic()
         p.kill()
         p.communicate()
-        gone = _wait(lambda: not any(_alive(k) for k in kids), 5.0)
+        gone = _wait(lambda: not any(alive(k) for k in kids), 5.0)
         dt = time.monotonic() - t0
         c.figures['orphans_gone_s'] = dt
         for k in kids:
-            if _alive(k):
+            if alive(k):
                 os.kill(k, signal.SIGKILL)
         return gone and dt <= 2.0, f'3 nodes gone {dt:.2f} s after SIGKILL of the harness'
     c.check('processes', 'SIGKILL of docking_scenario --processes', sigkill)
@@ -516,7 +497,7 @@ def processes(c: Campaign):
                 # is a fatal start-up error). Before that the interpreter itself is
                 # starting (~50 ms) and no Python program can catch it.
                 ok = _wait(lambda: p.poll() is not None or
-                           (processes_mode and len(_children(p.pid)) >= 1) or
+                           (processes_mode and len(child_pids(p.pid)) >= 1) or
                            (not processes_mode and catches_signal(p.pid, signal.SIGTERM)), 60)
             else:
                 ok = _wait_commands(dom, p)
