@@ -234,8 +234,8 @@ def table(records: dict, ran: set) -> list:
         for row in rec['rows']:
             r = ratio(row)
             rtext = '–' if r is None else f'{r:.2f}x'
-            if regressed(row):
-                rtext = f'**{rtext} regressed**'
+            if regressed(row):  # against a tree a regression; else a worse alternative
+                rtext = f'**{rtext} {"regressed" if b.baseline else "worse"}**'
             base = fmt(row.get('baseline'), row.get('unit', ''))
             if row.get('baseline') is not None:
                 what = row.get('baseline_label') or (f'`{b.baseline}` tree' if b.baseline
@@ -265,7 +265,8 @@ def write(records: dict, ran: set):
         'Each figure is measured on this tree and, in the same run, on a baseline: a pinned '
         "tree checked out into a temporary worktree, or a baseline of the benchmark's own "
         'named in the row. The ratio is this tree over the baseline; a ratio more than '
-        f'{REGRESSION:.0%} the worse way is flagged **regressed**. Timings on a shared '
+        f'{REGRESSION:.0%} the worse way is flagged: **regressed** against a tree, **worse** '
+        'against an alternative of the same run. Timings on a shared '
         'machine vary from run to run; only the ratios of one run are compared. Figures '
         'are minima over repeats unless the row says otherwise.', '',
         'Baseline trees:', '']
