@@ -93,3 +93,58 @@ def test_spin_returns_at_once_on_a_stop_requested_before(kind):
     r = _spin_child(kind, 0.0)
     assert r['error'] is None, r
     assert r['wall'] < r['poll'] + 0.5, r
+
+
+CALLBACKS = r"""
+import json, sys, threading
+import rclpy
+from rclpy.context import Context
+from rclpy.task import Future
+from auv_docking.ros.run import make_executor, spin, StopRequest
+added = [0]
+add = Future.add_done_callback
+def counted(self, callback):
+    added[0] += 1
+    return add(self, callback)
+Future.add_done_callback = counted
+ctx = Context()
+rclpy.init(context=ctx, domain_id=int(sys.argv[1]),
+           signal_handler_options=rclpy.SignalHandlerOptions.NO)
+node = rclpy.create_node('spin_probe', context=ctx)
+ex = make_executor(ctx, events=sys.argv[2] == 'events')
+ex.add_node(node)
+ticks = [0]
+stop = StopRequest()
+stop.parent = None
+def tick():
+    ticks[0] += 1
+    if ticks[0] == 2000:
+        stop.reason = 'test'
+node.create_timer(0.0005, tick)
+threading.Timer(20.0, ctx.try_shutdown).start()  # a spin that never stops fails below
+spin(ex, node, stop)
+print(json.dumps({'ticks': ticks[0], 'added': added[0]}))
+ex.shutdown(timeout_sec=1.0)
+node.destroy_node()
+ctx.try_shutdown()
+import os; os._exit(0)
+"""
+
+
+@pytest.mark.parametrize('kind', ['single', 'events'])
+def test_spin_keeps_nothing_per_callback(kind):
+    """
+    Check 2000 callbacks add at most a few done callbacks to the spin's future.
+
+    rclpy's spin_until_future_complete of this Jazzy build adds one to the future at each
+    callback it runs, so a node's memory grew by about 150 B a callback (134 MB in the
+    fault campaign's 60 s flood). Broken on purpose once: with the SingleThreadedExecutor
+    spun by spin_until_future_complete again, 'single' counts about 2000.
+    """
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    out = subprocess.run([sys.executable, '-c', CALLBACKS, str(next_domain_id()), kind],
+                         capture_output=True, text=True, env=env, timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r['ticks'] >= 2000, r
+    assert r['added'] <= 5, r

@@ -144,7 +144,10 @@ def spin(executor, node, stop: StopRequest):
     checks), and the SingleThreadedExecutor made a timeout timer at every wait.
     The EventsExecutor is given a finite timeout (SPIN_SLICE_S): in this rclpy build its
     spin() and spin_until_future_complete() without one run no callback and keep a core
-    busy. The SingleThreadedExecutor gets none (with one it would poll its clock).
+    busy. The SingleThreadedExecutor runs spin_once() without a timeout (with one it
+    would poll its clock) until the future is done: its spin_until_future_complete()
+    adds a done callback to the future at every callback it runs (docs/robustness.md),
+    so nothing is kept per callback.
     """
     done = Future()
     context = node.context
@@ -156,9 +159,12 @@ def spin(executor, node, stop: StopRequest):
     timer = node.create_timer(STOP_POLL_S, poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
     try:
         poll()  # a stop requested before the first spin
-        slice_s = None if isinstance(executor, SingleThreadedExecutor) else SPIN_SLICE_S
+        single = isinstance(executor, SingleThreadedExecutor)
         while not done.done() and context.ok():
-            executor.spin_until_future_complete(done, timeout_sec=slice_s)
+            if single:
+                executor.spin_once()
+            else:
+                executor.spin_until_future_complete(done, timeout_sec=SPIN_SLICE_S)
     finally:
         node.destroy_timer(timer)
 
