@@ -10,6 +10,7 @@ outsider. Dask's protocol carries pickles: a client that connects runs code.
 """
 
 import datetime
+import gc
 import json
 from pathlib import Path
 import subprocess
@@ -117,6 +118,10 @@ def test_a_local_cluster_takes_no_outsider(tmp_path):
             with pytest.raises(Exception):  # noqa: B017 - refused, whichever way
                 c = distributed.Client(a, timeout=5, security=sec)
                 c.close()
+            # The refused Client is half made; finalised by a garbage collection inside
+            # the next Client(), its __del__ waits for the loop lock that Client holds
+            # (a deadlock, seen once in the fault campaign). Collect it here.
+            gc.collect()
 
 
 def test_a_campaign_on_a_tls_scheduler(tmp_path):
