@@ -1,5 +1,6 @@
 """The docs: the generated ones current, the README short and true, no history."""
 
+import json
 from pathlib import Path
 import re
 import runpy
@@ -41,18 +42,42 @@ def test_user_docs_keep_no_history():
     assert not hits, 'history in the docs:\n' + '\n'.join(hits)
 
 
-def test_readme_results_cite_rows_of_the_benchmarks_page():
-    """Each row of the README's results table is a row label of docs/benchmarks.md."""
+def _report():
+    return runpy.run_path(str(ROOT / 'test' / 'benchmarks' / 'report.py'), run_name='docs')
+
+
+def _stored(report) -> dict:
+    return {p.stem: json.loads(p.read_text()) for p in report['RESULTS'].glob('*.json')}
+
+
+def test_readme_results_are_the_stored_rows_of_the_benchmarks_page():
+    """The README's results table is what report.py writes from the stored results."""
+    report = _report()
     text = (ROOT / 'README.md').read_text()
     section = text.split('## Results at a glance', 1)[1].split('\n## ', 1)[0]
-    rows = [line for line in section.splitlines() if line.startswith('| ')][1:]
-    assert 1 <= len(rows) <= 8  # at most 8 rows below the header
+    have = section.split(report['README_BEGIN'], 1)[1].split(report['README_END'], 1)[0]
+    want = report['readme_table'](_stored(report))
+    assert have.strip().splitlines() == want, ('the README results are stale: run '
+                                               'python test/benchmarks/report.py --stored')
+    assert 1 <= len(want) - 2 <= 8  # at most 8 rows below the header
     bench = (ROOT / 'docs' / 'benchmarks.md').read_text()
     labels = {cells.split('|')[2].strip().rstrip(' †') for cells in bench.splitlines()
               if cells.startswith('| ') and cells.count('|') > 3}
-    for line in rows:
+    for line in want[2:]:
         label = line.split('|')[1].strip()
         assert label in labels, f'README results row {label!r} is not in docs/benchmarks.md'
+
+
+def test_the_benchmarks_page_is_the_stored_results():
+    """Every row of the stored results is in docs/benchmarks.md, with its value."""
+    report = _report()
+    bench = (ROOT / 'docs' / 'benchmarks.md').read_text()
+    table = '\n'.join(report['table'](_stored(report), set()))
+    rows = [line.replace(' † |', ' |') for line in table.splitlines()[2:]]
+    page = {line.replace(' † |', ' |') for line in bench.splitlines()}
+    stale = [line[:120] for line in rows if line not in page]
+    assert not stale, ('docs/benchmarks.md is stale: run python test/benchmarks/report.py '
+                       '--stored\n' + '\n'.join(stale))
 
 
 def test_the_readme_test_command_is_what_ci_runs():

@@ -33,6 +33,7 @@ def test_a_row_without_a_baseline_is_never_flagged():
     assert report.ratio(_row(2.0, None)) is None
     assert report.regressed(_row(2.0, None)) is False
     assert report.regressed(_row(2.0, 0.0)) is False
+    assert report.regressed(_row(7.6, 1.0, better=None)) is False  # a reference, a floor
 
 
 def _table(records, ran):

@@ -296,7 +296,8 @@ def big(args):
              round(raw[1], 2), 'reading every message raw, same run',
              f'{limit} s wall, peak RSS <= 500 MB' if limit else 'peak RSS <= 500 MB',
              code == '0' and rss <= 500 and (not limit or wall <= limit),
-             f'{wall:.1f} s wall, peak RSS {rss:.0f} MB, exit {code}, {size:.0f} MB bag')
+             f'{wall:.1f} s wall, peak RSS {rss:.0f} MB, exit {code}, {size:.0f} MB bag',
+             better=None)  # the raw read is a floor to compare with, not an alternative
 
 
 def main():

@@ -8,7 +8,8 @@ Write docs/benchmarks.md: run the benchmark set, each against a baseline measure
 
 Each benchmark is a script of test/benchmarks/ run with `--json` (and `--quick`): its
 last stdout line is one JSON object {"rows": [...]}, each row with key, label, value,
-unit, baseline, baseline_label, better ("lower" or "higher"), target, met and detail.
+unit, baseline, baseline_label, better ("lower", "higher", or null: a baseline that
+is a reference, never flagged), target, met and detail.
 A benchmark that compares trees gets `--other TREE`: the baseline commit, pinned in
 BASELINES, checked out by this script into a temporary worktree (with its own venv
 where the benchmark starts the tree's console scripts), removed at the end. Others
@@ -38,6 +39,13 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 RESULTS = HERE / 'results'
 OUT = ROOT / 'docs' / 'benchmarks.md'
+README = ROOT / 'README.md'
+# The README's "Results at a glance": these rows, written between the two markers.
+README_ROWS = ('docking_sim_paper_wall', 'node_graph_inprocess_cpu_per_step',
+               'node_graph_processes_cpu_per_step', 'campaign_cpu', 'identical_all',
+               'tune_sirene_vs_paper', 'fault_campaign_behaved', 'forged_udp_60s')
+README_BEGIN = '<!-- results: written by test/benchmarks/report.py -->'
+README_END = '<!-- end of results -->'
 REGRESSION = 0.10  # a ratio more than 10 % worse than the baseline is flagged
 # the first of the 4 DDS domain ids the ROS benchmarks use (AUV_DOCKING_BENCH_DOMAIN)
 DOMAIN = int(os.environ.get('AUV_DOCKING_BENCH_DOMAIN', '90'))
@@ -69,7 +77,8 @@ class Bench:
 BENCHES = (
     Bench('paper_run', 'Offline simulation', 'bench_sim.py', ('--repeat', '10'), (),
           baseline='reference', venv=True, timeout=1200.0),
-    Bench('node_graph', 'Node graph', 'bench_scenario_ab.py', ('--domain', '{domain}'),
+    Bench('node_graph', 'Node graph', 'bench_scenario_ab.py',
+          ('--domain', '{domain}', '--repeat', '5'),
           ('--domain', '{domain}', '--modes', 'inprocess'), baseline='reference', venv=True),
     Bench('campaign', 'Campaigns', 'bench_campaign_ab.py', (), (), baseline='v0.1'),
     Bench('identical', 'Offline simulation', 'bench_identical.py', (), (), baseline='v0.1',
@@ -183,7 +192,7 @@ def ratio(row) -> float | None:
 def regressed(row) -> bool:
     """Tell whether the row is more than REGRESSION worse than its baseline."""
     r = ratio(row)
-    if r is None:
+    if r is None or row.get('better', 'lower') is None:  # None: a reference, never flagged
         return False
     return r > 1.0 + REGRESSION if row.get('better', 'lower') == 'lower' \
         else r < 1.0 / (1.0 + REGRESSION)
@@ -252,6 +261,39 @@ def table(records: dict, ran: set) -> list:
     return lines
 
 
+def readme_table(records: dict) -> list:
+    """Return the lines of the README's results table (README_ROWS found in records)."""
+    rows = {row['key']: (b, row) for b in BENCHES for row in records.get(b.key, {}).get(
+        'rows', ())}
+    lines = ['| benchmark | this tree | against its baseline | target |', '|---|---|---|---|']
+    for key in README_ROWS:
+        if key not in rows:
+            continue
+        b, row = rows[key]
+        r = ratio(row)
+        base = '–'
+        if r is not None:
+            what = row.get('baseline_label') or (f'`{b.baseline}` tree' if b.baseline
+                                                 else 'same run')
+            base = f'{r:.2f}x ({what})'
+        met = '–' if row.get('met') is None else 'met' if row['met'] else '**not met**'
+        lines.append(f'| {row.get("label", key)} | {fmt(row.get("value"), row.get("unit", ""))} '
+                     f'| {base} | {met} |')
+    return lines
+
+
+def write_readme(records: dict):
+    """Rewrite the README's results table between README_BEGIN and README_END."""
+    text = README.read_text()
+    head, sep, rest = text.partition(README_BEGIN)
+    _, sep2, tail = rest.partition(README_END)
+    if not sep or not sep2:
+        print(f'report: {README} has no results markers; not written', file=sys.stderr)
+        return
+    README.write_text('\n'.join([head + README_BEGIN, *readme_table(records),
+                                  README_END + tail]))
+
+
 def write(records: dict, ran: set):
     """Write docs/benchmarks.md from the records."""
     commit = git('rev-parse', '--short=12', 'HEAD')
@@ -283,6 +325,7 @@ def write(records: dict, ran: set):
               '`BASELINE` is a worktree of the baseline commit (`git worktree add --detach '
               '/tmp/base COMMIT`, then `bash scripts/setup.sh` in it).', '']
     OUT.write_text('\n'.join(lines))
+    write_readme(records)
     print(f'report: wrote {OUT}', file=sys.stderr)
 
 
