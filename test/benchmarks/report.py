@@ -290,8 +290,8 @@ def write_readme(records: dict):
     if not sep or not sep2:
         print(f'report: {README} has no results markers; not written', file=sys.stderr)
         return
-    README.write_text('\n'.join([head + README_BEGIN, *readme_table(records),
-                                  README_END + tail]))
+    lines = [head + README_BEGIN, *readme_table(records), README_END + tail]
+    README.write_text('\n'.join(lines))
 
 
 def write(records: dict, ran: set):
