@@ -817,3 +817,22 @@ def test_step_result_errors_match_their_names_in_both_stages():
             assert [v[n] for n in stage2] == [*out.terms.z6, out.terms.z7, *out.terms.z8,
                                               out.terms.z9, cs.profile.at(t)[0]]
             assert all(math.isnan(v[n]) for n in stage1)
+
+
+def test_fixes_carry_within_the_history_ignores_newer_samples():
+    """
+    Check carry() over [0.5, 1.5] s integrates 0.5 s at u(0) and 0.5 s at u(1) only.
+
+    Velocity samples at 0, 1 and 2 s (u = 1, 2, 3 m/s): the sample at 2 s is newer than
+    the interval and must not lengthen it, forwards or backwards (a delayed fix judged
+    while newer velocities are in). Fails on: `end = a` for a sample at or after the
+    interval's end (the carry then ran 1.5 s: x 7.5 instead of 8.5).
+    """
+    tr = FixTracker(PAPER.usbl)
+    for t, u in ((0.0, 1.0), (1.0, 2.0), (2.0, 3.0)):
+        tr.add_velocity(t, u, 0.0, 0.0)
+    assert tr.carry((10.0, 0.0), 0.5, 1.5) == pytest.approx((8.5, 0.0), abs=1e-12)
+    assert tr.carry((10.0, 0.0), 1.5, 0.5) == pytest.approx((11.5, 0.0), abs=1e-12)
+    assert tr.carry((10.0, 0.0), 1.2, 1.7) == pytest.approx((9.0, 0.0), abs=1e-12)
+    assert tr.carry((10.0, 0.0), 2.5, 1.5) == pytest.approx((10.0 + 0.5 * 2 + 0.5 * 3, 0.0),
+                                                            abs=1e-12)

@@ -91,9 +91,9 @@ class FixTracker:
         end = hi
         for t_i, u, v, w in reversed(self.vel):  # usually only the last sample or two
             a = max(lo, t_i)
-            if end > a:
+            if end > a:  # a sample at or after hi (newer than the interval) adds nothing
                 segs.append((end - a, u, v, w))
-            end = a
+                end = a
             if t_i <= lo:
                 break
         if end > lo:  # before the oldest sample: hold the oldest velocity
