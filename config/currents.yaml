@@ -19,7 +19,7 @@
       speed: 0.15       # [m/s] 73 % of the sway authority limit (0.2066 m/s, Table I), towards
                         # world +x (direction_deg 0, the default): across the docking path
     sim:
-      t_max: 900.0      # [s] the issue: 600 s "or longer if declining needs it" (docs/currents.md)
+      t_max: 900.0      # [s] 600 s or longer when a decline needs it (docs/currents.md)
     approach:           # docking from anywhere (ours), docs/anywhere.md
       mode: anywhere
     usbl:               # the controller's use of its fixes: station observer, core/laws/observer.py
