@@ -63,8 +63,8 @@ def test_without_the_gate_the_forged_pair_moves_the_controller(clean, tmp_path):
     Check the attack is real: safety.plausibility false, the same pairs switch stage 2.
 
     So the comparison above can fail: without the gate the controller believes the
-    forged 5 m, switches at once (at 46.5 m) and commands the clipped stage-2 wrench,
-    as in the issue.
+    forged 5 m, switches at once (at 46.5 m) and commands the clipped stage-2 wrench
+    (-500, -100, 12.5).
     """
     moved = forged_dds.run(tmp_path, ['safety.plausibility=false'], t_max=2.0, forge=True)
     n = len(moved['taus'])

@@ -110,7 +110,7 @@ def _feed(rt, t, left, right, forged=()):
 
 def test_forged_teleporting_pairs_leave_stage_and_commands_as_without_them():
     """
-    Check the issue's forged pairs: 3 s at a 5 m range, 100 Hz, next to the true fixes.
+    Check forged pairs of 3 s at a 5 m range, 100 Hz, next to the true fixes.
 
     The vehicle at about 40.8 m from the dock; the forged pairs say 5 m (it switched to
     stage 2 and commanded (-500, -100, 12.5) before). With the gate: the same stage and

@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 VALIDATION_SEED = 101  # not 0 + 1, the validation of a default docking_tune
 BASE = 'currents.yaml'
 SHIPPED = ('sirene', 'bluerov2_heavy', 'girona500')  # config/gains/NAME.yaml
-MODEL_ERROR = (20.0, 30.0)  # [%] masses and inertia, damping (the issue's)
+MODEL_ERROR = (20.0, 30.0)  # [%] masses and inertia, damping (docking_tune's default)
 
 
 def _cpu() -> float:
@@ -56,7 +56,7 @@ def validate(layers, runs: int, workers: int) -> dict:
 
 def at_least_as_good(sc: dict, base: dict) -> bool:
     """
-    Return whether score sc is at least as good as base by the issue's objective.
+    Return whether score sc is at least as good as base by the tune's objective.
 
     The docked fraction first (no more runs between the transponders), the |l_y| p95
     target met, the time to dock second.

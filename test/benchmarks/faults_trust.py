@@ -192,8 +192,8 @@ def gate(c, fc):
         same = runs[0][0] == runs[1][0] == Stage.STAGE1 and runs[0][1] == runs[1][1]
         return same, f'stage {runs[1][0].value}, counts {runs[1][2]}'
     forges = {
-        "the issue's pairs: 5 m, every step for 3 s": lambda k, x: (('left', (5.0, 1.0)),
-                                                                    ('right', (5.0, -1.0))),
+        'forged pairs: 5 m, every step for 3 s': lambda k, x: (('left', (5.0, 1.0)),
+                                                               ('right', (5.0, -1.0))),
         'one spike at 5 m': lambda k, x: ((('left', (5.0, 1.0)), ('right', (5.0, -1.0)))
                                           if k == 150 else ()),
         'a 20 m jump every 10th step': lambda k, x: ((('left', (x - 20, 1.0)),)

@@ -43,7 +43,7 @@ def model_error(mass_pct: float, damping_pct: float) -> tuple:
     The masses and inertia are drawn within +-mass_pct %, the six damping terms within
     +-damping_pct %, each
     relative uniform around the plant's value (core.sim.vary); a 0 % error leaves
-    its keys out. The issue's error is model_error(20, 30).
+    its keys out. docking_tune's default is model_error(20, 30).
     """
     groups = ((MASSES, mass_pct), (DAMPING, damping_pct))
     return tuple(parse_vary(f'{k}={pct:g}%') for keys, pct in groups if pct > 0.0
