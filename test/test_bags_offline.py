@@ -93,3 +93,36 @@ def test_replay_timing_helpers():
     assert parse_remaps(['a:=b', '/c:=/d']) == {'/a': '/b', '/c': '/d'}
     with pytest.raises(ValueError, match='expected from:=to'):
         parse_remaps(['a=b'])
+
+
+def test_flush_names_the_topics_not_acknowledged_within_one_deadline(monkeypatch):
+    """
+    Check Player.flush: one deadline for all publishers; the late topics returned.
+
+    Publishers stand in for rclpy's: 'b' never acknowledged (its wait takes the time
+    left and says False), 'a' and 'c' acknowledged at once. The time each is given is
+    what is left of timeout_s. Fails on: a timeout per publisher (c would get 10 s
+    again), the result ignored (nothing returned), the topics not in plan order.
+    """
+    from types import SimpleNamespace
+    from auv_docking.bags import replay
+    clock = [100.0]
+    monkeypatch.setattr(replay.time, 'monotonic', lambda: clock[0])
+    given = {}
+
+    class Pub:
+        def __init__(self, name, acked):
+            self.name, self.acked = name, acked
+
+        def wait_for_all_acked(self, d):
+            given[self.name] = d.nanoseconds * 1e-9
+            if not self.acked:
+                clock[0] += given[self.name]  # it waited the whole time left
+            return self.acked
+
+    p = object.__new__(replay.Player)
+    p.plan = SimpleNamespace(topics=['/a', '/b', '/c'])
+    p.pubs = [Pub('a', True), Pub('b', False), Pub('c', True)]
+    assert p.flush(10.0) == ['/b']
+    assert given == pytest.approx({'a': 10.0, 'b': 10.0, 'c': 0.0})
+    assert replay.FLUSH_S >= 30.0  # a burst to a slow reliable subscriber has time

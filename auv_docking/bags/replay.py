@@ -23,6 +23,7 @@ from .qosmap import publisher_qos, rclpy_qos, subscription_qos
 from .reader import BagError, matches, open_reader, reading
 
 CLOCK_TOPIC = '/clock'
+FLUSH_S = 30.0  # [s] at most, for reliable subscribers to acknowledge the last messages
 
 
 @dataclass(frozen=True)
@@ -319,8 +320,18 @@ class Player:
                 return False
         return True
 
-    def flush(self, timeout_s: float = 5.0):
-        """Wait until reliable subscribers acknowledged everything (bounded by timeout_s)."""
+    def flush(self, timeout_s: float = FLUSH_S) -> list:
+        """
+        Wait until reliable subscribers acknowledged everything, timeout_s [s] in all.
+
+        Returns the topics whose subscribers had not acknowledged every message by then
+        (the process that exits loses those), in plan order; best-effort ones never.
+        """
         from rclpy.duration import Duration
-        for pub in self.pubs:
-            pub.wait_for_all_acked(Duration(seconds=timeout_s))
+        end = time.monotonic() + timeout_s
+        late = []
+        for topic, pub in zip(self.plan.topics, self.pubs):
+            left = max(0.0, end - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                late.append(topic)
+        return late

@@ -82,7 +82,7 @@ def replay(args, plan, info) -> int:
     import rclpy
     from rclpy.context import Context
     from rclpy.node import Node
-    from ..bags.replay import Player
+    from ..bags.replay import FLUSH_S, Player
     stop_ev = threading.Event()
     old = install(lambda *_: stop_ev.set())  # the stop on SIGINT/SIGTERM
     ctx = Context()
@@ -107,7 +107,11 @@ def replay(args, plan, info) -> int:
                 loops += 1
                 if not args.loop:
                     break
-            player.flush()
+            late = player.flush()
+            if late:
+                print(f'warning: not acknowledged by their subscribers within '
+                      f'{FLUSH_S:.0f} s, the last messages may not have arrived: '
+                      f'{", ".join(late)}', file=sys.stderr)
         print(f'published {player.published} messages on {len(plan.topics)} topics '
               f'({loops} pass{"es" if loops != 1 else ""})', file=sys.stderr)
     finally:
