@@ -1,6 +1,5 @@
 """The docs: the generated ones current, the README short and true, no history."""
 
-import json
 from pathlib import Path
 import re
 import runpy
@@ -46,17 +45,13 @@ def _report():
     return runpy.run_path(str(ROOT / 'test' / 'benchmarks' / 'report.py'), run_name='docs')
 
 
-def _stored(report) -> dict:
-    return {p.stem: json.loads(p.read_text()) for p in report['RESULTS'].glob('*.json')}
-
-
 def test_readme_results_are_the_stored_rows_of_the_benchmarks_page():
     """The README's results table is what report.py writes from the stored results."""
     report = _report()
     text = (ROOT / 'README.md').read_text()
     section = text.split('## Results at a glance', 1)[1].split('\n## ', 1)[0]
     have = section.split(report['README_BEGIN'], 1)[1].split(report['README_END'], 1)[0]
-    want = report['readme_table'](_stored(report))
+    want = report['readme_table'](report['stored']())
     assert have.strip().splitlines() == want, ('the README results are stale: run '
                                                'python test/benchmarks/report.py --stored')
     assert 1 <= len(want) - 2 <= 8  # at most 8 rows below the header
@@ -72,7 +67,7 @@ def test_the_benchmarks_page_is_the_stored_results():
     """Every row of the stored results is in docs/benchmarks.md, with its value."""
     report = _report()
     bench = (ROOT / 'docs' / 'benchmarks.md').read_text()
-    table = '\n'.join(report['table'](_stored(report), set()))
+    table = '\n'.join(report['table'](report['stored'](), set()))
     rows = [line.replace(' † |', ' |') for line in table.splitlines()[2:]]
     page = {line.replace(' † |', ' |') for line in bench.splitlines()}
     stale = [line[:120] for line in rows if line not in page]

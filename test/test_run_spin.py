@@ -21,22 +21,28 @@ from ros_util import next_domain_id
 
 pytestmark = pytest.mark.ros
 
-CHILD = r"""
-import json, sys, threading, time
+# A node in a Context of its own on the executor run_node would use, and a stop request
+# without a harness parent: argv ends with the domain id and the executor kind.
+GRAPH = r"""
 import rclpy
 from rclpy.context import Context
 from auv_docking.ros.run import make_executor, spin, StopRequest, STOP_POLL_S
-ask_after = float(sys.argv[1])
 ctx = Context()
-rclpy.init(context=ctx, domain_id=int(sys.argv[2]),
+rclpy.init(context=ctx, domain_id=int(sys.argv[-2]),
            signal_handler_options=rclpy.SignalHandlerOptions.NO)
 node = rclpy.create_node('spin_probe', context=ctx)
-ex = make_executor(ctx, events=sys.argv[3] == 'events')
+ex = make_executor(ctx, events=sys.argv[-1] == 'events')
 ex.add_node(node)
-ticks, asked, returned = [], [], threading.Event()
-node.create_timer(0.02, lambda: ticks.append(time.monotonic()))
 stop = StopRequest()
 stop.parent = None  # no harness parent here
+"""
+
+CHILD = r"""
+import json, sys, threading, time
+ask_after = float(sys.argv[1])
+""" + GRAPH + r"""
+ticks, asked, returned = [], [], threading.Event()
+node.create_timer(0.02, lambda: ticks.append(time.monotonic()))
 if ask_after == 0.0:
     stop.reason = 'SIGINT'  # requested before the spin (e.g. while the node was made)
 def ask():
@@ -97,25 +103,15 @@ def test_spin_returns_at_once_on_a_stop_requested_before(kind):
 
 CALLBACKS = r"""
 import json, sys, threading
-import rclpy
-from rclpy.context import Context
 from rclpy.task import Future
-from auv_docking.ros.run import make_executor, spin, StopRequest
 added = [0]
 add = Future.add_done_callback
 def counted(self, callback):
     added[0] += 1
     return add(self, callback)
 Future.add_done_callback = counted
-ctx = Context()
-rclpy.init(context=ctx, domain_id=int(sys.argv[1]),
-           signal_handler_options=rclpy.SignalHandlerOptions.NO)
-node = rclpy.create_node('spin_probe', context=ctx)
-ex = make_executor(ctx, events=sys.argv[2] == 'events')
-ex.add_node(node)
+""" + GRAPH + r"""
 ticks = [0]
-stop = StopRequest()
-stop.parent = None
 def tick():
     ticks[0] += 1
     if ticks[0] == 2000:

@@ -198,6 +198,11 @@ def regressed(row) -> bool:
         else r < 1.0 / (1.0 + REGRESSION)
 
 
+def baseline_of(b: Bench, row) -> str:
+    """Return what the row's baseline is: its own label, the pinned tree, or the same run."""
+    return row.get('baseline_label') or (f'`{b.baseline}` tree' if b.baseline else 'same run')
+
+
 def fmt(x, unit: str = '') -> str:
     """Return a number with about 3 significant digits and its unit."""
     if x is None:
@@ -247,9 +252,7 @@ def table(records: dict, ran: set) -> list:
                 rtext = f'**{rtext} {"regressed" if b.baseline else "worse"}**'
             base = fmt(row.get('baseline'), row.get('unit', ''))
             if row.get('baseline') is not None:
-                what = row.get('baseline_label') or (f'`{b.baseline}` tree' if b.baseline
-                                                     else None)
-                base += f' ({what or "same run"})'
+                base += f' ({baseline_of(b, row)})'
             target = row.get('target') or '–'
             if row.get('met') is not None:
                 target += ': met' if row['met'] else ': **not met**'
@@ -273,9 +276,7 @@ def readme_table(records: dict) -> list:
         r = ratio(row)
         base = '–'
         if r is not None:
-            what = row.get('baseline_label') or (f'`{b.baseline}` tree' if b.baseline
-                                                 else 'same run')
-            base = f'{r:.2f}x ({what})'
+            base = f'{r:.2f}x ({baseline_of(b, row)})'
         met = '–' if row.get('met') is None else 'met' if row['met'] else '**not met**'
         lines.append(f'| {row.get("label", key)} | {fmt(row.get("value"), row.get("unit", ""))} '
                      f'| {base} | {met} |')
@@ -292,6 +293,12 @@ def write_readme(records: dict):
         return
     lines = [head + README_BEGIN, *readme_table(records), README_END + tail]
     README.write_text('\n'.join(lines))
+
+
+def stored() -> dict:
+    """Return {benchmark key: its stored record} from RESULTS (the benchmarks that have one)."""
+    return {b.key: json.loads(p.read_text()) for b in BENCHES
+            if (p := RESULTS / f'{b.key}.json').exists()}
 
 
 def write(records: dict, ran: set):
@@ -347,11 +354,10 @@ def main():
     if unknown:
         p.error(f'unknown benchmark {", ".join(sorted(unknown))}')
     RESULTS.mkdir(exist_ok=True)
-    records = {}
-    for b in BENCHES:
-        path = RESULTS / f'{b.key}.json'
-        if path.exists():
-            records[b.key] = json.loads(path.read_text())
+    sys.path.insert(0, str(ROOT))
+    from auv_docking.interrupt import Interrupted, raise_on_signals
+    raise_on_signals()  # SIGTERM too ends in the finally: worktrees and log folder go
+    records = stored()
     ran = set()
     todo = [] if a.stored else [b for b in BENCHES if (not a.only or b.key in a.only)
                                 and (not a.quick or b.quick_args is not None)]
@@ -366,6 +372,9 @@ def main():
             (RESULTS / f'{b.key}.json').write_text(json.dumps(rec, indent=1) + '\n')
             print(f'report: {b.key}: {rec.get("error") or "ok"} '
                   f'({rec.get("seconds", "?")} s)', file=sys.stderr, flush=True)
+    except Interrupted as e:
+        print(f'report: interrupted ({e}); docs/benchmarks.md not written', file=sys.stderr)
+        sys.exit(e.exit_code)
     finally:
         trees.close()
         shutil.rmtree(log_dir, ignore_errors=True)
