@@ -28,7 +28,7 @@ from pathlib import Path
 import uuid
 
 TASK_SECONDS = 3.0  # [s] target work per task: overhead small, the last tasks short
-PER_RUN_S = {'kernel': 0.03, 'zoh': 0.8}  # [s] one run on one core, measured here
+PER_RUN_S = {'kernel': 0.03, 'zoh': 0.8}  # [s] one run on one core (for the chunk size)
 # Dask's periodic machinery made lazier (docs/cluster.md): workers started by a
 # LocalCluster inherit these; `dask worker` takes them from its environment.
 QUIET = {'distributed.worker.profile.enabled': False, 'distributed.admin.tick.interval': '1s',

@@ -13,13 +13,12 @@ worlds.
 A section with an enabled type in `_ON` (the current estimator) reaches compiled code
 with a NamedTuple type per value of its `enabled` flag, so `is_enabled` of it is a
 constant there: numba compiles a kernel for each value from the one source, and LLVM
-drops the code of the other value (the estimator off costs nothing in a campaign
-without it; core.sim.loop). `specialise` goes further for a function with a version per
-value: only the chosen one is typed and compiled.
+drops the code of the other value. `specialise` goes further for a function with a
+version per value: only the chosen one is typed and compiled.
 
 Compiled, math.hypot of two floats is the libm `hypot` declared pure and speculatable
 (`_hypot_pure`, as numba declares atan2): the same function on the same arguments, so
-the same floats, and LLVM may reuse a call or move one of constants out of a loop.
+the same floats (docs/design.md, "The compiled kernel").
 
 numba is imported by `load_numba` only (core.sim.batch calls it): until then `jitable`
 and `specialise` record what they mark, so a Python path (simulate, the nodes, the
@@ -78,8 +77,7 @@ def _choice_codes():
     return codes
 
 
-# String parameters reach compiled code as these integer codes: strings in a tuple are
-# reference counted, which costs half of a law evaluation in a tight loop.
+# String parameters reach compiled code as these integer codes (docs/design.md).
 CODES = _choice_codes()
 
 

@@ -40,21 +40,9 @@ transducer (e.g. the Water Linked example range sqrt(61.3^2+39.0^2+34.0^2) = 80.
 against T = 0.0506 s would need 1586 m/s). Set ``depth_offset`` [m] to the
 transducer depth to get a device-relative z; the planar docking laws ignore z.
 Additional info 'T' is read as one-way travel time [s] (inferred from the same
-examples; not stated in the sources below).
+examples; not stated in the sources).
 
-Sources checked (public):
-
-- EIVA NaviPac knowledge base, "The Kongsberg NMEA format $PSIMSSB can be used in
-  many combinations", eiva.freshdesk.com article 43000526599: field list, codes.
-- Tritech MicronNav manual 0656-SOM-00001-07, Sec. 7.2.10 ``$PSIMSSB``: field list,
-  H = heading up / N = north up, X/Y become easting/northing in absolute mode.
-- waterlinked/examples ``olexoutput.py`` (``gen_ssb``): "C+H => x starboard,
-  y forwards", and the example sentence whose checksum *47 we verify in the tests.
-- QPS Qinsy "How to set up and use USBL" and the Simrad HiPAP PSIMSSB driver page
-  (confluence.qps.nl): heading-up output is vessel frame, north-up is dE/dN.
-- Counter-example noted: a public C# formatter (AZMLib ``PSIMSSBFormatter.cs``)
-  writes forward into x with C,H and XORs the '$' into the checksum; we follow
-  Kongsberg/EIVA/Water Linked.
+Sources: docs/usbl_formats.md ("Sources").
 """
 
 from dataclasses import dataclass

@@ -27,27 +27,15 @@ in other modes the bare notification is seen. Payload, 17 comma-separated tokens
 
 Frames. X/Y/Z is right-handed with Z up, and the device angles are z-y'-x''
 Euler angles in ENU with yaw measured counter-clockwise from east:
-``(E, N, U) = Rz(yaw) Ry(pitch) Rx(roll) (X, Y, Z)``. We checked this on both
-public sample lines below (it holds to 1e-4 m; see the tests), and the range
+``(E, N, U) = Rz(yaw) Ry(pitch) Rx(roll) (X, Y, Z)``, which holds to 1e-4 m on both
+public sample lines (docs/usbl_formats.md; the tests check it), and the range
 |XYZ| equals propagation time x ~1500 m/s, which fixes the unit [us] and one-way
 travel. Where X points on the housing is the device manual's business: put it
 in ``frames.Mounting``. By default the parser returns X/Y/Z as 'device_body';
 with ``use_enu`` it returns E/N/U as 'enu' (then rotate with the vehicle yaw,
 already ENU-style, no compass conversion needed).
 
-Sources checked (public):
-
-- oceansystemslab/vehicle_interface ``msg/AcousticModemUSBLLONG.msg``: field
-  meanings, "local device's reference frame in metres", angles in radians.
-- RWTH Aachen IRT evologics_driver ``evologics_parser.cpp`` (``handle_usbllong``)
-  and ACFR's LCM evologics modem driver (``process_usbllong``): 17 tokens in the
-  order above (repository names not resolved by the code index we searched).
-- goby ``EvologicsDriver::process_at_receive``: same order, xyz then enu.
-- An evins (EvoLogics' Erlang framework) FSM matching
-  ``{usbllong,_,_,Src,X,Y,Z,E,N,U,_,...}``: same order.
-- Sample lines ``+++AT:124:USBLLONG,10446.991981,...`` (EvoLogics AT-mode
-  transcript quoted in a public Python driver) and
-  ``+++AT:132:USBLLONG,1325384364.662679,...`` (public web-client parser).
+Sources: docs/usbl_formats.md ("Sources").
 """
 
 from dataclasses import dataclass

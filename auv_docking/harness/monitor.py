@@ -160,7 +160,7 @@ def error_peaks(errors_raw) -> dict:
 
     Bytes with the first message's layout (the controller's ros/cdr.NamedValues: same
     frame_id and names, zero padding) are read at the values' offsets; any other message
-    is decoded by rclpy. (Decoding every message cost 0.2-0.4 s CPU after a paper run.)
+    is decoded by rclpy.
     """
     import struct
     from rclpy.serialization import deserialize_message

@@ -92,8 +92,8 @@ class DockingController(ManagedNode):
         # only while active, when these are enabled.
         self.send_cmd, self.send_err, self.send_current = (
             raw_publish(p) for p in (self.cmd_pub, self.err_pub, self.current_pub))
-        # Inputs are taken as CDR bytes and decoded by ros/cdr (a few us instead of building
-        # message objects); a malformed message is counted and dropped.
+        # Inputs are taken as CDR bytes, decoded by ros/cdr (docs/design.md, "Messages as
+        # bytes"); a malformed message is counted and dropped.
         for side in ('left', 'right'):
             own(self.create_subscription(PointStamped, f'usbl/{side}',
                                          lambda raw, side=side: self.on_fix(side, raw),
@@ -207,7 +207,7 @@ class DockingController(ManagedNode):
         The node clock; in lockstep the step being computed: the pending marker's, else
         the one after the last step run (the plant sends step k + 1 only after command k).
         """
-        if not self.gate:  # the clock's handle: a Time object per message cost ~10 us
+        if not self.gate:  # the clock's handle, without a Time object (docs/design.md)
             h = self.get_clock().handle
             with h:
                 return h.get_now().nanoseconds * 1e-9
@@ -313,7 +313,7 @@ class DockingController(ManagedNode):
         faults = self.rt.faults if active and sup.stage in ACTIVE else ()
         if active:
             prev, self.published = self.published, (sup.stage, faults)
-            # only on a change of stage or faults, never per step: logging costs no step
+            # logged only on a change of stage or faults, never per step
             self.log(state_events(prev and (prev[0].value, prev[1]), (
                 sup.stage.value, faults, {'reason': sup.reason, 't_dock': sup.t_dock,
                                           't': self.now_s()})))

@@ -55,8 +55,8 @@ class PlantSimulator(Node):
         self.running = False
         self.finished = False
         self.waiting_cmd = False
-        # Outputs are published and the command taken as CDR bytes (ros/cdr): building
-        # and converting message objects was most of a lockstep step's cost.
+        # Outputs are published and the command taken as CDR bytes (ros/cdr;
+        # docs/design.md, "Messages as bytes").
         self.odom_pub = self.create_publisher(Odometry, 'sim/odom', qos.RELIABLE)
         self.twist_pub = self.create_publisher(TwistStamped, 'nav/twist', qos.SENSOR)
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.CLOCK)

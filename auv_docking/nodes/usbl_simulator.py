@@ -38,7 +38,7 @@ class UsblSimulator(Node):
         self.ready_pub = self.create_publisher(Header, 'sim/usbl_ready', qos.RELIABLE)
         self.send = {'left': raw_publish(self.left_pub), 'right': raw_publish(self.right_pub),
                      'ready': raw_publish(self.ready_pub)}
-        # CDR bytes in and out (ros/cdr): building message objects was most of a step
+        # CDR bytes in and out (ros/cdr; docs/design.md, "Messages as bytes")
         self.create_subscription(Odometry, 'sim/odom', self.on_odom, qos.RELIABLE, raw=True)
         self.health = Health(self, 'usbl simulator')
 

@@ -1,12 +1,12 @@
 """
 CDR bytes of the lockstep loop's fixed-layout messages, packed and unpacked with struct.
 
-Publishing pre-serialised bytes (`publisher.publish(raw)`) and taking `raw=True`
-subscriptions skip rclpy's conversion to and from Python message objects, most of a
-lockstep step's cost. The encoding is what rmw_fastrtps uses: XCDR1 little endian, a
-4-byte encapsulation header 00 01 00 00, then the payload, in which every
-primitive is aligned to its size relative to the payload start (byte 4). A string is a
-uint32 length that counts its terminating NUL, the UTF-8 bytes, then the NUL.
+Published as pre-serialised bytes (`publisher.publish(raw)`) and taken by `raw=True`
+subscriptions (docs/design.md, "Messages as bytes"). The encoding is what rmw_fastrtps
+uses: XCDR1 little endian, a 4-byte encapsulation header 00 01 00 00, then the payload,
+in which every primitive is aligned to its size relative to the payload start (byte 4).
+A string is a uint32 length that counts its terminating NUL, the UTF-8 bytes, then the
+NUL.
 
 Layouts (payload offsets; L = len(frame_id) + 1):
 

@@ -29,14 +29,11 @@ def raw_publish(pub):
     """
     Return a function that publishes CDR bytes on pub: the publisher's own publish_raw.
 
-    rclpy's Publisher.publish adds a type check and the handle's context (a guard against
-    the publisher's destruction during the call; publish_raw holds the GIL, so nothing
-    else can destroy it meanwhile), and a lifecycle publisher its enabled check: together
-    about as much as the write itself. For hot paths that publish bytes only and, on a
-    lifecycle publisher, only while active (it is enabled before the node is `active`
-    and disabled after, see ManagedNode). A publish wrapped on the instance is kept as
-    it is: ros/tap's wrapper is what records the message in a --processes bag (without
-    it, the tapped topics went missing from those bags).
+    It skips Publisher.publish's type check, context guard and a lifecycle publisher's
+    enabled check (docs/design.md, "Publishing bytes"): call it with bytes only and, on
+    a lifecycle publisher, only while the node is active (enabled before `active`,
+    disabled after, see ManagedNode). A publish wrapped on the instance (ros/tap's,
+    which records the message in a --processes bag) is returned instead.
     """
     return pub.__dict__.get('publish') or pub.handle.publish_raw
 
@@ -62,10 +59,8 @@ class ManagedNode(LifecycleNode):
         """
         Destroy the node, its lifecycle state machine included, so that it leaves the graph.
 
-        rclpy's LifecycleNode.destroy_node leaves the state machine, which holds the rcl
-        node and the lifecycle services, to the garbage collector: until then the
-        destroyed node and its ~/change_state stay in the graph, matched by clients of a
-        later node of the same name (a harness run after it timed out at configure).
+        The state machine holds the rcl node and the lifecycle services; it is destroyed
+        here, not left to the garbage collector (docs/design.md, "Lifecycle nodes").
         """
         super().destroy_node()
         self._state_machine.destroy_when_not_in_use()

@@ -18,9 +18,8 @@ MarkerFeed keeps this out of the control step: per step it compares one stamp, t
 trail point 4 times per marker period (the pose from one fix pair in scalar math,
 core.models.scene.pose_of_pair) and publishes once per period of the control stamps
 (markers_rate_hz), latched (transient local), so a late viewer sees the scene. It
-publishes CDR bytes (scene_cdr, the array scene_markers builds, written with struct
-like ros/cdr's lockstep topics): rclpy's conversion of a MarkerArray with its up to
-2000 trail Points was most of the feed's cost in a lockstep run.
+publishes CDR bytes (scene_cdr: the array scene_markers builds, written with struct
+as ros/cdr's lockstep topics; docs/design.md, "Messages as bytes").
 """
 
 import struct
@@ -198,7 +197,7 @@ class MarkerFeed:
 
     def on_step(self, t_ns: int, m) -> None:
         """Take the step's measurement m (usbl.Measurement or None) at stamp t_ns [ns]."""
-        if t_ns < self.next_trail_ns:  # all a step costs, nearly always
+        if t_ns < self.next_trail_ns:  # nearly every step ends here
             return
         tp = self.trail_period_ns  # due at multiples of it, so each publication has a sample
         self.next_trail_ns = (t_ns // tp + 1) * tp

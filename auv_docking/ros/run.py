@@ -40,9 +40,8 @@ def make_executor(context=None, events: bool = False):
     """
     Return an executor for context: the SingleThreadedExecutor, or the EventsExecutor.
 
-    events: rclpy.experimental's EventsExecutor, several times faster for lockstep
-    simulation (the harness's graph, in one process or as processes); the
-    SingleThreadedExecutor is the conservative choice on a vehicle.
+    events: rclpy.experimental's EventsExecutor (lockstep simulation); otherwise the
+    SingleThreadedExecutor (a vehicle). Why: docs/design.md, "Executors".
     """
     if events:
         from rclpy.experimental import EventsExecutor
@@ -73,14 +72,10 @@ def child_setup(parent_pid: int):
     """
     Return a Popen preexec_fn: die with parent_pid, default SIGINT/SIGTERM, SCHED_BATCH.
 
-    Set between fork and exec, so it holds during the second of imports before
-    run_node (a harness killed then no longer leaves a node behind). SIGKILL: a node
-    whose harness died has nobody to report to. SCHED_BATCH (Linux, no privilege
-    needed; inherited by every thread the node starts) turns the kernel's wake-up
-    preemption off: a lockstep step is a chain of short bursts (plant, USBL simulator,
-    controller), and a reader woken by each message preempted its sender before the
-    step's next message went out. It only calls prctl, sched_setscheduler and
-    signal.signal; os._exit if the parent is already gone.
+    Runs between fork and exec: PR_SET_PDEATHSIG = SIGKILL, the scheduling policy
+    SCHED_BATCH where Linux has it (docs/design.md, "Node processes"), SIGINT and
+    SIGTERM to SIG_DFL; os._exit(1) if the parent is already gone. It only calls prctl,
+    sched_setscheduler and signal.signal.
     """
     def setup():
         set_parent_death_signal(signal.SIGKILL)
@@ -136,18 +131,11 @@ def spin(executor, node, stop: StopRequest):
     """
     Spin until a stop request or shutdown, returning between callbacks.
 
-    The executor spins until a future that a steady-clock timer of node completes, every
-    STOP_POLL_S, once a stop is requested (a signal's Python handler runs in the next
-    callback, that timer's at the latest) or the context is shut down. So a stop is seen
-    within 0.1 s, and the spin adds nothing per callback: the loop of `spin_once(0.1)`
-    this replaced cost 6-9 us a callback with the EventsExecutor (its Python loop and
-    checks), and the SingleThreadedExecutor made a timeout timer at every wait.
-    The EventsExecutor is given a finite timeout (SPIN_SLICE_S): in this rclpy build its
-    spin() and spin_until_future_complete() without one run no callback and keep a core
-    busy. The SingleThreadedExecutor runs spin_once() without a timeout (with one it
-    would poll its clock) until the future is done: its spin_until_future_complete()
-    adds a done callback to the future at every callback it runs (docs/robustness.md),
-    so nothing is kept per callback.
+    A steady-clock timer of node completes a future every STOP_POLL_S [s] once a stop
+    is requested or the context is shut down; the executor spins until that future is
+    done, so a stop is seen within STOP_POLL_S. The EventsExecutor spins with the finite
+    timeout SPIN_SLICE_S [s], the SingleThreadedExecutor with spin_once() and no timeout
+    (docs/design.md, "The spin loop").
     """
     done = Future()
     context = node.context

@@ -60,9 +60,9 @@ def pose_of_pair(t_l, t_r, station) -> tuple:
     """
     Return pose_from_fixes of one fix pair as floats (x [m], y [m], psi [rad]), math only.
 
-    The same formula on scalars, bit for bit: numpy's per-call cost on 2-vectors was most
-    of the marker feed's trail sampling (ros/markers, 4 times per second of stamps). The
-    trigonometry stays numpy's (math.cos and numpy's differ in the last bit at times).
+    The same formula on scalars, bit for bit (for ros/markers' trail sampling, without
+    numpy's per-call work on 2-vectors). The trigonometry stays numpy's (math.cos and
+    numpy's differ in the last bit at times).
     """
     (lx, ly), (rx, ry) = station.t_l, station.t_r
     bx, by = float(t_l[0]) - float(t_r[0]), float(t_l[1]) - float(t_r[1])

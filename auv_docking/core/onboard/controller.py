@@ -255,7 +255,7 @@ def step(cs: ControllerState, m: Measurement, t: float, dt: float, s: Scenario,
     filtering = stage == Stage.STAGE2 and s.actuation.filter_cutoff > 0.0
     y = actuation.filter_step(tau_cmd, cs.y, dt, s.actuation) if filtering else cs.y
     tau = actuation.applied(tau_cmd, y, filtering, s.actuation)
-    new = {'y': y, 'tau_last': tau}  # one replace: a dataclass copy is most of its cost
+    new = {'y': y, 'tau_last': tau}  # one replace (one dataclass copy) per step
     if stage == Stage.STAGE2:
         new['psi_hat_v'] = tuple(p + dt * d for p, d in zip(cs.psi_hat_v, terms.psi_hat_v_dot))
         new['psi_hat_w'] = tuple(p + dt * d for p, d in zip(cs.psi_hat_w, terms.psi_hat_w_dot))

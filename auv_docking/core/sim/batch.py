@@ -1,17 +1,16 @@
 """
 Batch closed loop compiled with numba: many runs of the continuous simulator at once.
 
-The kernel `run_one` is `core.sim.loop.run`, the continuous loop `simulate()` runs as Python,
-compiled with everything it calls (`jit.jitable`). Its helpers are inlined into it at
-numba IR level (`inline='always'`): a call copies the scenario tuple, which cost a
-third of the run time. It is compiled once per value of estimator.enabled (the flag
-is in the tuple's type: jit.is_enabled, jit.specialise), 1.5-2.5 min of one core
-each from a cold cache, cached after. Arrays in the hot loop are few (the noise row and the
-estimates go as tuples): each use of an array updates its reference count, and that
-was ~40 % of the kernel's time. Numpy error model: a division by zero gives inf, which
-ends the run as a fault, rather than raising. Runs are spread over threads that release
-the GIL, one at a time to whichever is free (`start_batch`). Parameters come in as
-`kernel_scenario(s)` (`jit.as_tuple`). Tests check it against `simulate` run by run.
+The kernel `run_one` is `core.sim.loop.run`, the continuous loop `simulate()` runs as
+Python, compiled with everything it calls (`jit.jitable`). Its helpers are inlined into
+it at numba IR level (`inline='always'`), and the noise row and the estimates go as
+tuples, not arrays (docs/design.md, "The compiled kernel"). It is compiled once per
+value of estimator.enabled (the flag is in the tuple's type: jit.is_enabled,
+jit.specialise), minutes of one core each from a cold cache, cached after. Numpy error
+model: a division by zero gives inf, which ends the run as a fault, rather than raising.
+Runs are spread over threads that release the GIL, one at a time to whichever is free
+(`start_batch`). Parameters come in as `kernel_scenario(s)` (`jit.as_tuple`). Tests
+check it against `simulate` run by run.
 
 Per run it also counts crossings of the transponder baseline t_l-t_r (a vehicle that
 passes between the transponders would hit the station) and records the position
