@@ -255,7 +255,7 @@ def _connect(d, scheduler, local, timeout, security=None):
             import dask
             with dask.config.set({'distributed.worker.preload': [__name__]}):  # dask_setup
                 # no dashboard; the scheduler's HTTP server (health, metrics) on a free
-                # port: on its default 8787, taken by another cluster, it warned on stderr
+                # port, not its default 8787 (another cluster's, maybe)
                 cluster = d.LocalCluster(n_workers=local, threads_per_worker=1,
                                          processes=True, host='127.0.0.1',
                                          protocol='tls://' if security else 'tcp://',
@@ -291,11 +291,10 @@ def dask_setup(worker):
     Preload of a LocalCluster's workers: ignore SIGINT (a terminal's Ctrl-C).
 
     A terminal's Ctrl-C goes to the whole process group, the LocalCluster's worker
-    processes included: each died of it with a KeyboardInterrupt traceback (and the
-    nanny's heartbeat errors) beside the tool's one line. The tool alone takes it and
-    stops them; a worker whose parent is gone exits by itself (distributed's parent
-    pipe). Run by distributed in each worker process at its start, restarts included
-    (`distributed.worker.preload`, set for the LocalCluster only).
+    processes included: the tool alone takes it and stops them; a worker whose parent
+    is gone exits by itself (distributed's parent pipe). Run by distributed in each
+    worker process at its start, restarts included (`distributed.worker.preload`, set
+    for the LocalCluster only).
     """
     import signal
     import threading
@@ -307,9 +306,9 @@ def _silence_distributed():
     """
     Silence distributed's loggers (below CRITICAL); return a function that restores them.
 
-    Its logging config gives some loggers a level of their own (distributed.client:
-    warning), which the parent's level does not reach: a lost scheduler printed the
-    client's reconnect traceback, or 'Failed to reconnect', beside our one line.
+    Every distributed.* logger, since some have a level of their own
+    (distributed.client: warning) that the parent's level does not reach; so a lost
+    scheduler is the tool's one line, without the client's reconnect messages.
     """
     names = ['distributed'] + [n for n in logging.root.manager.loggerDict
                                if n.startswith('distributed.')]

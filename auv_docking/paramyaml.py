@@ -8,10 +8,10 @@ one ParameterError line (naming `where` and the line) for the rest:
 - an anchor or an alias (rcl refuses them: "Will not support aliasing"; an alias bomb
   also grows without bound once anything walks it);
 - a key that is not a string (`1:`, `[a]:`, `true:`), and a merge key `<<`;
-- nesting deeper than MAX_DEPTH (PyYAML's composer recurses: 5000 brackets were a
-  RecursionError);
-- an integer outside int64 (ROS parameters are 64-bit; a 400-digit one made float()
-  overflow).
+- nesting deeper than MAX_DEPTH (PyYAML's composer recurses, so deep enough nesting
+  is a RecursionError);
+- an integer outside int64 (ROS parameters are 64-bit; a huge one would overflow
+  float()).
 
 Every message shows a value through `core.params.shown`: at most about 80 characters,
 and the whole repr of a huge or deeply shared value is never built.

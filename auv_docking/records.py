@@ -1,11 +1,8 @@
 """
 Campaign records on disk: one row per run, columns as numpy arrays in one `.npz`.
 
-Why `.npz` and not Parquet: a run's record is 24 numbers, so the 176,000 runs of a
-current envelope are 34 MB before compression, which the client holds anyway to
-summarise; numpy, which every install of the package has (ROS's python3-numpy too),
-reads and writes it, with no pyarrow dependency (a 55 MB wheel). The columns load
-straight into pandas or polars: with `z = np.load(f)`,
+Why `.npz`: docs/cluster.md (Records). The columns load straight into pandas or
+polars: with `z = np.load(f)`,
 `pandas.DataFrame({k: z[k] for k in z.files if z[k].shape == z['run'].shape})`.
 The file is written to a temporary name and renamed, so it is whole or absent; it is
 read with allow_pickle=False, so a file from elsewhere cannot run code.

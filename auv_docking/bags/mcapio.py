@@ -1,5 +1,5 @@
 """
-MCAP records, written and read by us: chunked, with CRCs, readable after a crash.
+MCAP records, written and read here: chunked, with CRCs, readable after a crash.
 
 The format is https://mcap.dev/spec (magic, records of opcode u8 + length u64 +
 content, little endian). `McapWriter` writes every channel as a record of its own as

@@ -79,9 +79,8 @@ def live_lifecycle_state(executor, monitor, graph, stop) -> str:
     Return the lifecycle state label answered by a live docking_controller.
 
     A matched change_state server need not be the new controller's: a lifecycle node
-    destroyed but not yet collected (rclpy kept its state machine, and with it the
-    node and its services, until garbage collection: an earlier in-process run of this
-    process) or a hung one stays in the graph and never answers, and a request sent
+    destroyed but not yet collected (docs/design.md, "Lifecycle nodes") or a hung one
+    stays in the graph and never answers, and a request sent
     before the new node's server matched is lost (volatile). So get_state is asked,
     and asked again every GET_STATE_RESEND_S, until one is answered: only a live node
     answers. Its change_state endpoints are then matched too: the node creates them

@@ -153,7 +153,7 @@ def attitude_of(msg):
 
 
 # The same conversions as CDR bytes (ros/cdr), for raw publishers and raw=True
-# subscriptions on the lockstep path: they skip building Python message objects.
+# subscriptions on the lockstep path (docs/design.md, "Messages as bytes").
 
 def clock_cdr(t_ns: int) -> bytes:
     """Return rosgraph_msgs/Clock bytes at t_ns [ns]."""

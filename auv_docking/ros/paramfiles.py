@@ -1,8 +1,9 @@
 """
 The parameter files a node is given: found in its arguments, checked before and after rcl.
 
-rcl's YAML parser takes about 40 s for a 1 MB file (and ignores SIGINT meanwhile), so
-`run_node` refuses a larger file before rclpy.init (config.check_file_size). Once the
+rcl's YAML parser is slow on large files and ignores SIGINT meanwhile
+(docs/robustness.md, Configs), so `run_node` refuses a file over 1 MB before
+rclpy.init (config.check_file_size). Once the
 node exists, every file must hold a block for it (`/**`, its name, or a wildcard that
 matches it) with parameters in it: a file with only another node's block (for example
 usbl_driver_example.yaml given to docking_controller), or an empty one, would

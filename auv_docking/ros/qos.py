@@ -18,7 +18,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: The controller's docking/state writer: LATCHED with a liveliness lease (asserted by DDS
 #: on its own), so a reader that asks for a lease (docking_ctl: LIVELY) sees the node stop
-#: within it, a killed process included; a reader without one (LATCHED) matches as before.
+#: within it, a killed process included; a reader without one (LATCHED) matches it too.
 STATE_LEASE_S = 1.0  # [s]
 STATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                    history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.TRANSIENT_LOCAL,

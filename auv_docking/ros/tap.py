@@ -1,13 +1,11 @@
 """
 Publication taps: a node process hands every message it publishes to the harness's bag.
 
-Over DDS, a recorder in another process misses messages: best-effort topics are never
-repaired, and keep-last writers of depth 1-10 overwrite what a descheduled reader has
-not taken yet (the harness's --processes bags missed bursts of 36-293 steps). So in
---processes mode with a bag, each node writes the serialized bytes of every message it
-publishes, exactly as published, to a pipe the harness gave it (AUV_DOCKING_TAP_FD),
-and the harness writes them into the one bag (`TapReader`). The pipe blocks when full:
-a slow harness slows the graph down instead of losing a message.
+In --processes mode with a bag, each node writes the serialized bytes of every message
+it publishes, exactly as published, to a pipe the harness gave it (AUV_DOCKING_TAP_FD),
+and the harness writes them into the one bag (`TapReader`; why not a recorder over DDS:
+docs/design.md, "Taps"). The pipe blocks when full: a slow harness slows the graph down
+instead of losing a message.
 
 Stream format, one frame per message, little endian:
     u32 payload length, u16 topic index, i64 log time [ns], payload

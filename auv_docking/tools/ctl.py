@@ -256,12 +256,10 @@ def main(argv=None):
     Entry point of docking_ctl.
 
     SIGINT and SIGTERM raise Interrupted once the arguments are parsed (tools/__init__
-    defers them during the imports and the parsing; without raise_on_signals they stayed
-    deferred and docking_ctl ignored Ctrl-C and kill until its --timeout). A Ctrl-C
-    during the start-up of `watch` stops it as one during the watch does. Run as the
-    program (argv None), `watch` ends with os._exit once its node and context are shut
-    down and its output flushed: the interpreter's own teardown with rclpy loaded took
-    0.4-0.8 s more, which --timeout could not bound.
+    defers them during the imports and the parsing). A Ctrl-C during the start-up of
+    `watch` stops it as one during the watch does. Run as the program (argv None),
+    `watch` ends with os._exit once its node and context are shut down and its output
+    flushed, so that --timeout bounds it (docs/design.md, "Tools").
     """
     args = build_parser().parse_args(argv)
     old = {}

@@ -116,11 +116,10 @@ def noise_row(table: np.ndarray, t: float, rate_hz: float):
 @jitable(inline='always')
 def noise_sample(table: np.ndarray, t: float, rate_hz: float):
     """
-    Return `noise_row` as a tuple of its NOISE_COLS numbers, as floats.
+    Return `noise_row` as a tuple of its NOISE_COLS numbers, as Python floats.
 
-    Compiled, a tuple of floats is not an array view, whose reference count the kernel
-    would update at every use (core.sim.loop); in Python, floats and not numpy scalars,
-    whose arithmetic would carry into every number the laws compute from them.
+    A tuple of floats, not an array view nor numpy scalars (docs/design.md, "The
+    compiled kernel").
     """
     k = noise_index(table, t, rate_hz)
     return (float(table[k, 0]), float(table[k, 1]), float(table[k, 2]), float(table[k, 3]),

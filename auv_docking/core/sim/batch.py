@@ -165,9 +165,8 @@ def run_plant(st, s, keys, values):
     return st._replace(plant=as_tuple(resolve_plant(s.vehicle, s.actuation, truth)))
 
 
-# loop.deriv is inlined (inline='always'; called, it copies the scenario tuple: +23 % of
-# the kernel's time). numba's SSA pass then flags the inlined variables the caller's
-# scope does not list; a pedantic check of names only (the runs are bit-identical).
+# loop.deriv is inlined (inline='always'); numba's SSA pass then flags the inlined
+# variables the caller's scope does not list: a check of names only (docs/design.md).
 warnings.filterwarnings('ignore', r"variable 'deriv_\S+' is not in scope",
                         NumbaIRAssumptionWarning)
 run_one = njit(cache=True, error_model='numpy', _nrt=False)(loop.run)
@@ -181,7 +180,7 @@ def run_batch(x0s, tables, s, rec_every, traj, events, final, ws, no_log):
 
     ws: loop.workspace's vectors as an array, no_log: a log of no rows. Compiled without
     numba's reference counting (_nrt=False: nothing is allocated; the arrays are the
-    caller's): each use of an array updated its count atomically, ~30 % of the CPU.
+    caller's; docs/design.md, "The compiled kernel").
     Releases the GIL, so threads can run disjoint slices of the arrays in parallel.
     """
     for i in range(x0s.shape[0]):

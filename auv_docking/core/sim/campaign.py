@@ -127,7 +127,7 @@ def run_task(task: Task, threads: int = 1) -> dict:
 
     Keys: 'campaign', 'first', 'records' (the EVENTS columns, 'final', 'outcome', 'l_y',
     'alpha_1'), 'traj' {run index: positions} for the first N_TRAJ runs of each outcome
-    (a superset of what the campaign figure draws; all trajectories would be 10 kB a run).
+    (a superset of what the campaign figure draws).
     """
     s = task.scenario
     engine = simulate_runs if needs_python_engine(s) else simulate_batch
@@ -278,8 +278,8 @@ def summarize(c: Campaign, estimator: bool = False) -> dict:
 
     With the current estimator on (estimator=True) `failures` gains `declined` (runs
     that ended declined) and `declined` gives the runs that ever declined and the
-    smallest true range to the dock while declined [m]; without it the keys are as
-    before, so that `docking_montecarlo --config paper.yaml` prints what it did.
+    smallest true range to the dock while declined [m]; without it (paper.yaml) there is
+    neither failures.declined nor declined.
     """
     runs = int(c.outcome.size)
     ok = c.outcome == DOCKED

@@ -75,7 +75,7 @@ def scales(veh: Vehicle, act: Actuation) -> Scales:
                   (veh.D_v + 2.0 * veh.D_vv * v_lim) / veh.M_v)
 
 
-# The paper's gains on Table I (Section 4; V_d: README, 'What the paper does not say').
+# The paper's gains on Table I (Section 4; V_d: docs/paper.md, 'What the paper does not say').
 REFERENCE = Scenario().with_values({
     'stage1.V_d': 1.6438, 'stage1.K1': 0.01, 'stage1.K2': 0.2, 'stage1.K3': 0.1,
     'stage1.K4': 2.0, 'stage2.K5': 0.025, 'stage2.K6': 0.5, 'stage2.K7': 2.0,
