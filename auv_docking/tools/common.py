@@ -1,6 +1,7 @@
 """Shared command-line plumbing: scenario options, errors as one line, JSON output."""
 
 import argparse
+from contextlib import contextmanager
 import json
 import math
 import os
@@ -8,7 +9,7 @@ import sys
 
 from ..config import load_scenario
 from ..core.params import ParameterError
-from ..interrupt import Interrupted, raise_on_signals, restore
+from ..interrupt import install, Interrupted, raise_on_signals, restore
 
 
 CONFIG_HELP = ('scenario parameter file, a path or a packaged name (e.g. vehicles/NAME.yaml); '
@@ -66,6 +67,35 @@ def run_cli(main_fn):
     except KeyboardInterrupt:
         fail('interrupted', 130)
     finally:
+        restore(old)
+
+
+@contextmanager
+def tool_node(name: str, domain_id, stop, **node_kwargs):
+    """
+    Yield (context, node): node `name` in an rclpy Context of its own on domain_id.
+
+    Meanwhile SIGINT and SIGTERM set the threading.Event stop (rclpy installs no
+    handler). The node has no parameter services and no /rosout; node_kwargs go to
+    rclpy's Node. On exit the node is destroyed, the context shut down and the signal
+    handlers restored.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    old = install(lambda *_: stop.set())
+    ctx = Context()
+    rclpy.init(args=[], context=ctx, domain_id=domain_id,
+               signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = Node(name, context=ctx, start_parameter_services=False, enable_rosout=False,
+                    **node_kwargs)
+        yield ctx, node
+    finally:
+        if node is not None:
+            node.destroy_node()
+        ctx.try_shutdown()
         restore(old)
 
 

@@ -14,10 +14,9 @@ import sys
 import threading
 import time
 
-from .common import run_cli
+from .common import run_cli, tool_node
 from .options import add_domain_id, number, Parser
 from .outputs import check_outputs
-from ..interrupt import install, restore
 
 
 def build_parser():
@@ -64,57 +63,49 @@ def _drain(executor, recorder, quiet_s: float = 0.2, max_s: float = 2.0):
 
 def record(args) -> int:
     """Record until SIGINT/SIGTERM; return the exit code."""
-    import rclpy
     from rclpy.clock import Clock, ClockType
-    from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
     from rclpy.parameter import Parameter
     from ..bags.recorder import BagRecorder, Discovery
     stop = threading.Event()
-    old = install(lambda *_: stop.set())  # the stop on SIGINT/SIGTERM
-    ctx = Context()
-    rclpy.init(args=[], context=ctx, domain_id=args.domain_id,
-               signal_handler_options=rclpy.SignalHandlerOptions.NO)
-    node = recorder = None
-    try:
-        overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []
-        node = Node('docking_record', context=ctx, parameter_overrides=overrides,
-                    start_parameter_services=False, enable_rosout=False)
-        events = args.executor == 'events'
-        recorder = BagRecorder(node, args.output, args.storage, sequence_gaps=not events,
-                               max_file_bytes=args.max_bag_size)
-        disc = Discovery(recorder, args.topics or None, log=_log)
-        if events:
-            from rclpy.experimental import EventsExecutor
-            executor = EventsExecutor(context=ctx)
-        else:
-            executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(node)
-        disc.poll()
-        node.create_timer(args.poll, disc.poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        warn_at = time.monotonic() + args.wait
-        while not stop.is_set() and ctx.ok():
-            executor.spin_once(timeout_sec=0.1)
-            if warn_at is not None and time.monotonic() > warn_at:
-                warn_at = None
-                if disc.missing():
-                    _log(f'warning: not seen yet: {", ".join(disc.missing())}')
-        if ctx.ok():
-            _drain(executor, recorder)
-    finally:
-        if recorder is not None:
-            recorder.close()
-            n = sum(recorder.counts.values())
-            _log(f'recorded {n} messages on {len(recorder.conns)} topics to {args.output}')
-            lost = recorder.losses()
-            if lost:
-                _log('warning: messages DDS could not deliver (message-lost events, sequence '
-                     'gaps): ' + ', '.join(f'{t} {k}' for t, k in sorted(lost.items())))
-        if node is not None:
-            node.destroy_node()
-        ctx.try_shutdown()
-        restore(old)
+    overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []
+    with tool_node('docking_record', args.domain_id, stop,
+                   parameter_overrides=overrides) as (ctx, node):
+        recorder = None
+        try:
+            events = args.executor == 'events'
+            recorder = BagRecorder(node, args.output, args.storage, sequence_gaps=not events,
+                                   max_file_bytes=args.max_bag_size)
+            disc = Discovery(recorder, args.topics or None, log=_log)
+            if events:
+                from rclpy.experimental import EventsExecutor
+                executor = EventsExecutor(context=ctx)
+            else:
+                executor = SingleThreadedExecutor(context=ctx)
+            executor.add_node(node)
+            disc.poll()
+            node.create_timer(args.poll, disc.poll,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            warn_at = time.monotonic() + args.wait
+            while not stop.is_set() and ctx.ok():
+                executor.spin_once(timeout_sec=0.1)
+                if warn_at is not None and time.monotonic() > warn_at:
+                    warn_at = None
+                    if disc.missing():
+                        _log(f'warning: not seen yet: {", ".join(disc.missing())}')
+            if ctx.ok():
+                _drain(executor, recorder)
+        finally:
+            if recorder is not None:
+                recorder.close()
+                n = sum(recorder.counts.values())
+                _log(f'recorded {n} messages on {len(recorder.conns)} topics to '
+                     f'{args.output}')
+                lost = recorder.losses()
+                if lost:
+                    _log('warning: messages DDS could not deliver (message-lost events, '
+                         'sequence gaps): '
+                         + ', '.join(f'{t} {k}' for t, k in sorted(lost.items())))
     return 0
 
 

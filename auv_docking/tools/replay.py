@@ -12,9 +12,8 @@ import threading
 import time
 
 from .bagargs import add_follow_symlinks
-from .common import run_cli
+from .common import run_cli, tool_node
 from .options import add_domain_id, number, Parser, ros_remap
-from ..interrupt import install, restore
 
 
 def build_parser():
@@ -79,19 +78,9 @@ def _handshake(player, executor, args, info):
 
 def replay(args, plan, info) -> int:
     """Publish plan as the arguments say; return the exit code."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.node import Node
     from ..bags.replay import FLUSH_S, Player
     stop_ev = threading.Event()
-    old = install(lambda *_: stop_ev.set())  # the stop on SIGINT/SIGTERM
-    ctx = Context()
-    rclpy.init(args=[], context=ctx, domain_id=args.domain_id,
-               signal_handler_options=rclpy.SignalHandlerOptions.NO)
-    node = None
-    try:
-        node = Node('docking_replay', context=ctx, start_parameter_services=False,
-                    enable_rosout=False)
+    with tool_node('docking_replay', args.domain_id, stop_ev) as (ctx, node):
         player = Player(node, plan, args.rate, args.clock)
         if args.handshake:
             from rclpy.executors import SingleThreadedExecutor
@@ -114,11 +103,6 @@ def replay(args, plan, info) -> int:
                       f'{", ".join(late)}', file=sys.stderr)
         print(f'published {player.published} messages on {len(plan.topics)} topics '
               f'({loops} pass{"es" if loops != 1 else ""})', file=sys.stderr)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        ctx.try_shutdown()
-        restore(old)
     return 0
 
 
