@@ -4,6 +4,7 @@ from dataclasses import dataclass
 import math
 
 from ..core.params import nonneg, param, ParameterError, positive, SECTIONS
+from ..drivers.lines import FORMATS
 from ..drivers.sources import ANY_SOURCE
 
 # The scenario sections (or single parameters) each node reads, and so declares; the
@@ -79,7 +80,7 @@ class UsblDriverOptions:
                                 'any domain); TCP: device port (Evologics: 9200)',
                       lo=1, hi=65535)
     format: str = param('psimssb', '', 'sentence format',  # noqa: A003 (parameter name)
-                        choices=('psimssb', 'usbllong'))
+                        choices=FORMATS)
     left_id: str = param('B01', '', 'code/address of the left transponder '
                                     '(suite two_transponders); quote numbers in YAML')
     right_id: str = param('B02', '', 'code/address of the right transponder '

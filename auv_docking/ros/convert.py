@@ -197,12 +197,6 @@ def vector3_cdr(vec, t_ns: int, frame: str) -> bytes:
     return cdr.VECTOR3_STAMPED.template(frame).pack(t_ns, vec[0], vec[1], 0.0)
 
 
-def vector3_of_cdr(raw):
-    """Return (t_ns, (x, y)) of Vector3Stamped bytes."""
-    t_ns, (x, y, _) = cdr.VECTOR3_STAMPED.unpack(raw)
-    return t_ns, (x, y)
-
-
 def twist_cdr(u: float, v: float, w: float, t_ns: int, frame: str = 'base_link') -> bytes:
     """Return TwistStamped bytes with linear.x = u, linear.y = v, angular.z = w."""
     return cdr.TWIST_STAMPED.template(frame).pack(t_ns, u, v, 0.0, 0.0, 0.0, w)
