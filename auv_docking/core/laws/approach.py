@@ -21,15 +21,11 @@ feed-forward included.
 Hand-over to stage 1 (one-shot) when the low-passed l_x, l_x_bar_dot = k (l_x - l_x_bar),
 l_x_bar(0) = 0, reaches `staging_distance` while the low-passed lateral distance,
 l_y_bar_dot = k (|l_y| - l_y_bar), l_y_bar(0) = |l_y| of the first fix, is within
-`handover_lateral` (> w): the vehicle is then that far ahead of the dock and not much
-farther aside than the homing line, where the paper's law joins the line well before
-the switch circle (its lateral error decays like exp(-2 K1 L_t a)). A vehicle that
-starts far ahead *and* far aside first homes onto the line b = sigma w (moving away
-from the station), then hands over. The filters keep a single noisy fix (1 m on a
-2 m baseline turns l_x by tens of degrees) from handing over behind the station or far
-aside; l_x_bar starting at 0 never hands over at t = 0 on one fix, and there is no
-hand-over while the side is still settling.
-Everything uses the body-frame fixes and the body velocities only.
+`handover_lateral` (> w). A vehicle that starts far ahead *and* far aside first homes
+onto the line b = sigma w (moving away from the station), then hands over; l_x_bar
+starting at 0 never hands over at t = 0 on one fix, and there is no hand-over while
+the side is still settling. Everything uses the body-frame fixes and the body
+velocities only. Why each rule: docs/anywhere.md (The design).
 """
 
 import math

@@ -1,11 +1,8 @@
 """
 Station observer (ours): the transponder fixes filtered through the vehicle's kinematics.
 
-Section 4's noise, 1 m on each transponder of a 2 m baseline, turns the measured
-station axes by tens of degrees from one fix to the next: the measured l_x at 25 m is
-off by metres, the stage-2 profile starts from that value, and near the dock the
-noisy range lets the vehicle run through the station. The station is rigid and fixed
-in the world, so seen from the body its midpoint t_s = (t_l + t_r)/2 moves as
+Why: docs/anywhere.md (The station observer). The station is rigid and fixed in the
+world, so seen from the body its midpoint t_s = (t_l + t_r)/2 moves as
     t_s_dot = -S(w) t_s - v                 (as each transponder, core.models.fixes)
 and its baseline t_l - t_r = L_t (cos b, sin b) only turns:  b_dot = -w.
 A constant-gain observer on these exact kinematics, fed with the latest fixes
@@ -20,11 +17,9 @@ start, so noise-free runs do not change. With noise the midpoint averages over a
 estimate between fixes (no lag from the motion). Only the USBL fixes and the body
 velocities are used, as by the laws themselves.
 
-Start: a constant gain would remember the first fix (tens of degrees off) for 1/k
-seconds. The gain starts as that of the running mean of the fixes since the start,
+Start: the gain is that of the running mean of the fixes since the start,
 k(tau) = max(k, 1 / (tau + TAU0)) at tau seconds after it (the first fix counting as
-TAU0 of fixes), and settles to k after 1/k - TAU0: a Kalman filter's start from an
-unknown state, with its steady gain thereafter.
+TAU0 of fixes), and k from 1/k - TAU0 on.
 
 A rate of 0 leaves that part as measured; both 0 (the default) is the paper (off).
 Continuous mode integrates (c, b) with the plant (core.sim.loop); the discrete
