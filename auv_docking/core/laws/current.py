@@ -225,19 +225,17 @@ def guard_reference(l_d, l0: float, t_l, t_r, u: float, v: float, e):
     """
     Return stage 2's l_xd reference (l_xd, l_xd_dot, l_xd_ddot) with the crossing guard.
 
-    Ours: near the authority limit the sway thruster may not remove l_y before the l_xd
-    profile reaches the baseline, and l_x = 0 with |l_y| > dock_range passes between
-    the transponders (it docks from the far side, if at all). The guard holds the
-    reference off the baseline on the side it approaches from (the sign k of l0): with
-    sigma(|l_y|) = guard_standoff s3((|l_y| - guard_lateral) / guard_band), s3 the
-    cubic smoothstep (0 below, 1 above the band), p = k l_xd and q = 1 - p / w
-    (w = guard_standoff), the reference is k (p + sigma q^3) while p < w: sigma at
-    p = 0, and l_xd with its first two derivatives at p = w. It is l_d itself, the very
-    tuple, while |l_y| <= guard_lateral or p >= w (so a run that reaches the baseline
-    aligned, or no current at all, is unchanged bit for bit). u, v: the over-ground body
-    velocity the law sees; l_y_dot = s u - c v (c, s of alpha_1: l_dot = -R_a v, stage2
-    module docstring), so l_xd_dot is exact; l_xd_ddot neglects sigma' l_y_ddot (no
-    accelerations are measured), the only term of eq. (33) the guard adds while it acts.
+    Ours (why: docs/currents.md, Crossing guard). The guard holds the reference off the
+    baseline on the side it approaches from (the sign k of l0): with sigma(|l_y|) =
+    guard_standoff s3((|l_y| - guard_lateral) / guard_band), s3 the cubic smoothstep (0
+    below, 1 above the band), p = k l_xd and q = 1 - p / w (w = guard_standoff), the
+    reference is k (p + sigma q^3) while p < w: sigma at p = 0, and l_xd with its first
+    two derivatives at p = w. It is l_d itself, the very tuple, while |l_y| <=
+    guard_lateral or p >= w (so a run that reaches the baseline aligned, or no current
+    at all, is unchanged bit for bit). u, v: the over-ground body velocity the law sees;
+    l_y_dot = s u - c v (c, s of alpha_1: l_dot = -R_a v, stage2 module docstring), so
+    l_xd_dot is exact; l_xd_ddot neglects sigma' l_y_ddot (no accelerations are
+    measured), the only term of eq. (33) the guard adds while it acts.
     """
     w = e.guard_standoff
     if w == 0.0:
