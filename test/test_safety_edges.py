@@ -359,6 +359,23 @@ def test_supervisor_crosses_is_a_segment_intersection(t_l, t_r):
         assert sup.crosses((a[0] + nx, a[1] + ny), (a[0] - nx, a[1] - ny), station)
 
 
+def test_controller_state_evolve_is_dataclasses_replace():
+    """
+    Check ControllerState.evolve gives what dataclasses.replace gives, and names fields.
+
+    Fails on: a field not copied, a change not applied, the original changed, an unknown
+    name taken silently.
+    """
+    from dataclasses import replace
+    cs = controller.initial_state(PAPER, started=True)
+    new = cs.evolve(side=-1.0, y=(1.0, 2.0, 3.0))
+    assert new == replace(cs, side=-1.0, y=(1.0, 2.0, 3.0)) and new is not cs
+    assert cs.side == 0.0 and cs.y == controller.ZERO3
+    assert cs.evolve() == cs
+    with pytest.raises(TypeError, match='not fields of ControllerState'):
+        cs.evolve(sidee=1.0)
+
+
 # ----- fix tracking: history window and count, instants, backwards carry, series -------
 
 def test_fixes_history_keeps_the_last_30_s_and_holds_the_oldest_before_it():
@@ -436,6 +453,23 @@ def test_fixes_carry_backwards_undoes_carry_forwards():
     straight = FixTracker(PAPER.usbl)
     straight.add_velocity(0.0, 2.0, 0.0, 0.0)
     assert straight.carry(p, 3.0, 1.0) == pytest.approx((24.0, 3.0), abs=1e-12)
+
+
+def test_fixes_carry_after_the_newest_sample_is_one_piece_at_its_velocity():
+    """
+    Check a carry over an interval after the newest velocity sample, forwards or back.
+
+    It is one constant-velocity piece at the newest sample's u, v, w: the same numbers
+    as propagate() over t1 - t0. Fails on: the oldest sample used, the sign of the
+    backwards piece, the interval's length.
+    """
+    tr = FixTracker(PAPER.usbl)
+    tr.add_velocity(0.0, 1.0, 0.2, 0.1)
+    tr.add_velocity(1.0, 1.5, 0.0, -0.05)
+    p = (20.0, 3.0)
+    assert tr.carry(p, 1.0, 2.5) == propagate(p, 1.5, 1.5, 0.0, -0.05)
+    assert tr.carry(p, 2.5, 1.25) == propagate(p, -1.25, 1.5, 0.0, -0.05)
+    assert tr.carry(p, 1.75, 1.0) == propagate(p, -0.75, 1.5, 0.0, -0.05)
 
 
 def test_fixes_age_is_the_time_since_the_last_accepted_fix():

@@ -100,14 +100,8 @@ EQUIVALENT = {
     ('supervisor', '@dataclass(frozen=True)', 'True -> False'):
         'frozen only makes an assignment to a field raise; no code assigns to a '
         'SupervisorState field (every change is a dataclasses.replace)',
-    ('runtime', '@dataclass(frozen=True)', 'True -> False'):
-        'frozen only makes an assignment to a field raise; no code assigns to a '
-        'StepResult field',
     ('runtime', 'if len(f) > 1:', '> -> >='):
         'de-duplicating a list of one fault leaves it as it is',
-    ('fixes', '@dataclass(frozen=True)', 'True -> False'):
-        'frozen only makes an assignment to a field raise; no code assigns to a Track '
-        'field (a new Track is made instead)',
     ('fixes', 'if abs(a) > 1e-6:', '> -> >='):
         'at |a| = 1e-6 exactly the closed form and its series agree to ~1e-19 relative, '
         'far below the rounding of either',
@@ -130,6 +124,9 @@ EQUIVALENT = {
         'at end == a the extra piece has h = 0, and propagate(p, 0, ...) returns p',
     ('fixes', 'if end > lo:  # before the oldest sample: hold the oldest velocity', '> -> >='):
         'at end == lo the extra piece has h = 0, and propagate(p, 0, ...) returns p',
+    ('fixes', 'if t_n <= lo:  # the whole interval after the newest sample: one piece',
+     '<= -> <'):
+        'at t_n == lo the loop below makes the same single piece, of length hi - lo',
     ('fixes', 'if t_i <= lo:', '<= -> <'):
         'at t_i == lo the loop goes on over older samples, each giving a piece of length 0 '
         '(end = lo already): nothing is added',

@@ -26,8 +26,8 @@ the one stateful object of the core, owned by one controller (node or simulator)
 """
 
 from collections import deque
-from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 from ..params import Usbl
 
@@ -52,8 +52,7 @@ def propagate(p, h: float, u: float, v: float, w: float):
             -s * p[0] + c * p[1] - (-g12 * u + g11 * v))
 
 
-@dataclass(frozen=True)
-class Track:
+class Track(NamedTuple):
     """The estimate of one transponder."""
 
     t: float  # [s] time the position refers to
@@ -87,6 +86,9 @@ class FixTracker:
         if abs(t1 - t0) < TIME_EPS or not self.params.propagate or not self.vel:
             return p
         lo, hi = min(t0, t1), max(t0, t1)
+        t_n, u, v, w = self.vel[-1]
+        if t_n <= lo:  # the whole interval after the newest sample: one piece
+            return propagate(p, t1 - t0, u, v, w)
         segs = []  # constant-velocity pieces of [lo, hi], newest first
         end = hi
         for t_i, u, v, w in reversed(self.vel):  # usually only the last sample or two

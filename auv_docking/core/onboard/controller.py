@@ -6,8 +6,9 @@ profile, the adaptation (explicit Euler over the step) and the actuation stage. 
 offline continuous loop (core.sim.loop) calls the same law functions inside RK4 instead.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields
 import math
+from typing import NamedTuple
 
 from ..laws import actuation
 from ..laws import approach
@@ -43,6 +44,22 @@ class ControllerState:
     hold: tuple | None = None  # [m] declined: hold point, station frame
     t_declined: float = 0.0  # [s] the latest decline (estimator.hold_time counts from it)
 
+    def evolve(self, **changes) -> 'ControllerState':
+        """
+        Return a copy with the named fields changed, as dataclasses.replace(self, **changes).
+
+        Raises TypeError for a name that is not a field. The copy is made without a call
+        of __init__ (docs/design.md, "Per-step Python").
+        """
+        if not _FIELDS.issuperset(changes):
+            raise TypeError(f'not fields of ControllerState: {sorted(set(changes) - _FIELDS)}')
+        new = object.__new__(ControllerState)
+        new.__dict__.update(self.__dict__, **changes)
+        return new
+
+
+_FIELDS = frozenset(f.name for f in fields(ControllerState))
+
 
 def current_estimate(cs: ControllerState) -> tuple:
     """Return the station-frame current estimate (c_x, c_y) [m/s] (0 before the first)."""
@@ -54,8 +71,7 @@ def current_body(cs: ControllerState, m: Measurement) -> tuple:
     return cur.to_body(current_estimate(cs), cur.bearing(m.t_l, m.t_r))
 
 
-@dataclass(frozen=True)
-class Output:
+class Output(NamedTuple):
     """One controller step's result."""
 
     tau_cmd: tuple  # [N, N, N m] law output before saturation
@@ -145,7 +161,7 @@ def estimate_current(cs: ControllerState, m: Measurement, t: float, s: Scenario)
         else:
             est = o.est._replace(u_hat=m.u, v_hat=m.v)
         c_f, c_r = cur.resume_filtered(o.c_f, o.c_r, est.c_x, h, s.estimator)
-    return replace(cs, cur=cur.Memory(t, est, (m.u, m.v, m.w, b), t0, c_f, c_r))
+    return cs.evolve(cur=cur.Memory(t, est, (m.u, m.v, m.w, b), t0, c_f, c_r))
 
 
 def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
@@ -171,17 +187,17 @@ def decline_step(cs: ControllerState, m: Measurement, t: float, s: Scenario):
             until = f' before the estimate settled ({e.commit_time} s)'
         why = (f'{cur.REASON}: cross-track current {abs(c):.3f} m/s >= '
                f'{ratio} x authority limit {v_lim:.3f} m/s{until}')
-        return replace(cs, sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold,
-                       cur=cs.cur._replace(c_r=c_r2), t_declined=t)
+        return cs.evolve(sup=sup.decline(cs.sup, t, why), declined_from=stage, hold=hold,
+                         cur=cs.cur._replace(c_r=c_r2), t_declined=t)
     why = (f'resumed: cross-track current {abs(c):.3f} m/s <= '
            f'{e.resume_ratio} x authority limit {v_lim:.3f} m/s')
-    return replace(cs, sup=sup.resume(cs.sup, cs.declined_from, t, why))
+    return cs.evolve(sup=sup.resume(cs.sup, cs.declined_from, t, why))
 
 
 def engage_stage2(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     """Return the state at the switch: profile from the current l_x, bumpless filter."""
     l_x, _ = distances(m.t_l, m.t_r)
-    return replace(cs, profile=Profile.start(l_x, t, s.stage2), y=cs.tau_last)
+    return cs.evolve(profile=Profile.start(l_x, t, s.stage2), y=cs.tau_last)
 
 
 def advance_stage(cs: ControllerState, range_m: float, m: Measurement, t: float,
@@ -192,7 +208,7 @@ def advance_stage(cs: ControllerState, range_m: float, m: Measurement, t: float,
     new = sup.step(cs.sup, range_m, t, s.supervisor)
     if new is cs.sup:
         return cs
-    cs2 = replace(cs, sup=new)  # a new stage, or the switch's hold begun or ended
+    cs2 = cs.evolve(sup=new)  # a new stage, or the switch's hold begun or ended
     if new.t_switch is not None and cs.sup.t_switch is None:
         cs2 = engage_stage2(cs2, m, t, s)
     return cs2
@@ -202,16 +218,16 @@ def advance_homing(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     """Return the state of the homing leg: side settled at the start, one-shot hand-over."""
     settling = t - (cs.sup.t_start or 0.0) < s.approach.side_settle
     if cs.side == 0.0:  # the first fix
-        cs = replace(cs, l_y_bar=abs(distances(m.t_l, m.t_r)[1]))
+        cs = cs.evolve(l_y_bar=abs(distances(m.t_l, m.t_r)[1]))
     side, due = sup.homing_step(cs.side, settling, m.t_l, m.t_r, cs.l_x_bar, cs.l_y_bar,
                                 s.approach)
     if side != cs.side:
-        cs = replace(cs, side=side)
+        cs = cs.evolve(side=side)
     if due:
         why = (f'l_x_bar {cs.l_x_bar:.2f} m >= staging_distance '
                f'{s.approach.staging_distance} m, l_y_bar {cs.l_y_bar:.2f} m <= '
                f'handover_lateral {s.approach.handover_lateral} m')
-        cs = replace(cs, sup=sup.hand_over(cs.sup, t, why))
+        cs = cs.evolve(sup=sup.hand_over(cs.sup, t, why))
     return cs
 
 
@@ -230,7 +246,7 @@ def observe(cs: ControllerState, m: Measurement, t: float, s: Scenario):
     else:
         t0 = t
         x = observer.from_fixes(m.t_l, m.t_r)
-    cs = replace(cs, obs=observer.Memory(t, x, (m.u, m.v, m.w), t0))
+    cs = cs.evolve(obs=observer.Memory(t, x, (m.u, m.v, m.w), t0))
     return cs, observer.estimate(x, m, s.usbl, baseline(s.station))
 
 
@@ -255,11 +271,11 @@ def step(cs: ControllerState, m: Measurement, t: float, dt: float, s: Scenario,
     filtering = stage == Stage.STAGE2 and s.actuation.filter_cutoff > 0.0
     y = actuation.filter_step(tau_cmd, cs.y, dt, s.actuation) if filtering else cs.y
     tau = actuation.applied(tau_cmd, y, filtering, s.actuation)
-    new = {'y': y, 'tau_last': tau}  # one replace (one dataclass copy) per step
+    new = {'y': y, 'tau_last': tau}  # one copy of the state a step
     if stage == Stage.STAGE2:
         new['psi_hat_v'] = tuple(p + dt * d for p, d in zip(cs.psi_hat_v, terms.psi_hat_v_dot))
         new['psi_hat_w'] = tuple(p + dt * d for p, d in zip(cs.psi_hat_w, terms.psi_hat_w_dot))
     elif stage == Stage.HOMING:
         new['l_x_bar'], new['l_y_bar'] = approach.l_bar_step(m.t_l, m.t_r, cs.l_x_bar,
                                                              cs.l_y_bar, dt, s.approach)
-    return replace(cs, **new), Output(tau_cmd, tau, terms, r, m)
+    return cs.evolve(**new), Output(tau_cmd, tau, terms, r, m)

@@ -34,8 +34,9 @@ A stage-2 overshoot (l_x < -safety.overshoot_margin within the station's width, 
 safety.overshoot_hold) aborts.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 import math
+from typing import NamedTuple
 
 from . import controller
 from ..laws import supervisor as sup
@@ -52,8 +53,7 @@ INPUTS = ('left', 'right', 'twist')
 ERROR_NAMES = [*STEP, *TERMS, *TAU_CMD, *ESTIMATES, *CURRENT]  # docking/errors, in order
 
 
-@dataclass(frozen=True)
-class StepResult:
+class StepResult(NamedTuple):
     """One step: the wrench to apply, the law's output (None if not run), the faults."""
 
     tau: tuple  # [N, N, N m]
@@ -189,13 +189,13 @@ class ControllerRuntime:
         """Engage the docking from idle; return whether it started."""
         if self.stage != Stage.IDLE:
             return False
-        self.cs = replace(self.cs, sup=sup.start(
+        self.cs = self.cs.evolve(sup=sup.start(
             self.cs.sup, t, homing=self.s.approach.mode == 'anywhere'))
         return True
 
     def abort(self, t: float, why: str):
         """Abort the docking (terminal)."""
-        self.cs = replace(self.cs, sup=sup.abort(self.cs.sup, t, why))
+        self.cs = self.cs.evolve(sup=sup.abort(self.cs.sup, t, why))
 
     def current_faults(self, t: float) -> tuple:
         """Return the faults that hold at time t [s]."""
