@@ -17,12 +17,20 @@ out). The trees alternate.
 
 --json prints, last, one JSON object with a row per mode (CPU per step, min of the
 repeats; target: this/other at most 1.0, this tree at least as fast); --quick repeats 2.
+
+--instructions counts instructions instead of CPU time: each run under valgrind's
+callgrind (`--trace-children=yes`: the node processes too), to t_max 30 s and 10 s once
+per tree (the count does not depend on the machine's load), the harness's summary
+replaced by its step count alone. The instructions are user space only: a system call
+counts its call, not the kernel's work, which the CPU time includes.
 """
 
 import argparse
 import json
 import os
 from pathlib import Path
+import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -53,6 +61,8 @@ def timed(*a):  # the summary after the run (decoding the recorded errors) is no
     spent[0] += cpu() - c
     return r
 setattr(loop, name, timed)
+if {count}:  # counting instructions: no summary (its decoding is not a step)
+    setattr(loop, name, lambda monitor, live, *a: {{'steps': len(live.errors_raw), 'rtf': 0.0}})
 c = cpu()
 r = harness.run_scenario(s, processes={processes}, domain_id={domain})
 print(json.dumps({{'cpu': cpu() - c - spent[0], 'summary': spent[0], 'steps': r['steps'],
@@ -66,18 +76,55 @@ def python_of(tree: Path) -> str:
     return str(py) if py.exists() else sys.executable
 
 
-def measure(tree: Path, mode: str, t_max: float, domain: int) -> dict:
-    """Run one scenario of tree in a fresh process; return cpu [s], steps, rtf."""
-    code = CHILD.format(t_max=t_max, processes=mode == 'processes', domain=domain)
+def measure(tree: Path, mode: str, t_max: float, domain: int, count: bool = False) -> dict:
+    """
+    Run one scenario of tree in a fresh process; return cpu [s], steps, rtf.
+
+    count: under callgrind, with 'instructions' (every process of the run) added.
+    """
+    code = CHILD.format(t_max=t_max, processes=mode == 'processes', domain=domain,
+                        count=count)
     # a TMPDIR of the run's own, removed after: a tree whose harness leaves its run
     # folders behind (0349a38's) leaves nothing in the machine's temp dir
     with tempfile.TemporaryDirectory(prefix='bench_scenario_ab_') as tmp:
         env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', TMPDIR=tmp)
-        out = subprocess.run([python_of(tree), '-c', code], capture_output=True, text=True,
-                             cwd=tree, env=env)
+        cmd = [python_of(tree), '-c', code]
+        if count:
+            cmd = ['valgrind', '--tool=callgrind', '--trace-children=yes',
+                   f'--log-file={tmp}/vg.%p.log', f'--callgrind-out-file={tmp}/cg.%p', *cmd]
+        out = subprocess.run(cmd, capture_output=True, text=True, cwd=tree, env=env)
+        logs = ''.join(f.read_text() for f in Path(tmp).glob('vg.*.log'))
     if out.returncode != 0:
         raise SystemExit(f'{tree} {mode}: exit {out.returncode}\n{out.stderr[-2000:]}')
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    if count:
+        r['instructions'] = sum(int(n.replace(',', ''))
+                                for n in re.findall(r'Collected : ([\d,]+)', logs))
+    return r
+
+
+def count_rows(trees: dict, modes: list, domain: int, other: str) -> list:
+    """Return a row per mode: instructions per step of each tree (callgrind, once each)."""
+    rows = []
+    for m, mode in enumerate(modes):
+        per = {}
+        for k, name in enumerate(('this', 'other')):
+            full = measure(trees[name], mode, 30.0, domain + 2 * m + k, count=True)
+            short = measure(trees[name], mode, 10.0, domain + 2 * m + k, count=True)
+            per[name] = ((full['instructions'] - short['instructions'])
+                         / (full['steps'] - short['steps']) / 1e3)
+            print(f'{mode:10s} {name:5s}: {per[name]:8.1f} k instructions per step '
+                  f'({full["steps"]} and {short["steps"]} steps)', flush=True)
+        r = per['this'] / per['other']
+        print(f'{mode}: this/other {r:.3f}', flush=True)
+        rows.append({'key': f'node_graph_{mode}_instructions_per_step', 'label': f'node '
+                     f'graph ({mode}), paper.yaml 100 Hz lockstep, instructions per step'
+                     f'{", all processes" if mode == "processes" else ""} (callgrind)',
+                     'value': per['this'], 'unit': 'k', 'baseline': per['other'],
+                     'baseline_label': other, 'better': 'lower',
+                     'target': 'at most 1.0x the baseline', 'met': r <= 1.0,
+                     'detail': f'ratio {r:.3f}; user-space instructions, not kernel work'})
+    return rows
 
 
 def main():
@@ -91,11 +138,20 @@ def main():
     p.add_argument('--domain', type=int, default=100, help='first ROS_DOMAIN_ID (of 4)')
     p.add_argument('--quick', action='store_true', help='--repeat 2')
     p.add_argument('--json', action='store_true', help='print one JSON object last')
+    p.add_argument('--instructions', action='store_true',
+                   help='count instructions (valgrind callgrind) instead of CPU time')
     a = p.parse_args()
     if a.quick:
         a.repeat = 2
     rows = []
     trees = {'this': HERE, 'other': Path(a.other).resolve()}
+    if a.instructions:
+        if shutil.which('valgrind') is None:
+            raise SystemExit('error: --instructions needs valgrind (callgrind) on PATH')
+        rows = count_rows(trees, a.modes.split(','), a.domain, str(a.other))
+        if a.json:
+            print(json.dumps({'rows': rows}))
+        return
     for m, mode in enumerate(a.modes.split(',')):
         per = {'this': [], 'other': []}
         for rep in range(a.repeat):

@@ -80,6 +80,8 @@ BENCHES = (
     Bench('node_graph', 'Node graph', 'bench_scenario_ab.py',
           ('--domain', '{domain}', '--repeat', '5'),
           ('--domain', '{domain}', '--modes', 'inprocess'), baseline='reference', venv=True),
+    Bench('node_graph_instructions', 'Node graph', 'bench_scenario_ab.py',
+          ('--domain', '{domain}', '--instructions'), None, baseline='reference', venv=True),
     Bench('campaign', 'Campaigns', 'bench_campaign_ab.py', (), (), baseline='v0.1'),
     Bench('identical', 'Offline simulation', 'bench_identical.py', (), (), baseline='v0.1',
           timeout=1800.0),
