@@ -215,6 +215,8 @@ def test_every_truncation_raises_value_error(case):
     for n in range(len(raw)):
         with pytest.raises(ValueError):
             layout.unpack(raw[:n])
+        with pytest.raises(ValueError):
+            layout.unpack_framed(raw[:n])
         if n < end:
             with pytest.raises(ValueError):
                 layout.frames(raw[:n])
@@ -239,6 +241,10 @@ def test_malformed_bytes_raise_value_error(case):
     no_nul = raw[:16 + 9] + b'x' + raw[16 + 10:]  # 'base_link' + NUL -> 'base_linkx'
     with pytest.raises(ValueError):
         layout.frames(no_nul)
+    for bad in (b'\x00\x00' + raw[2:], huge, no_nul):
+        with pytest.raises(ValueError):
+            layout.unpack_framed(bad)
+    assert layout.unpack_framed(raw) == (*layout.unpack(raw), layout.frames(raw)[0])
     with pytest.raises(ValueError):
         cdr.unpack_clock(b'\x00\x00' + cdr.pack_clock(1)[2:])
 
@@ -268,12 +274,12 @@ def test_convert_cdr_helpers_agree_with_the_message_helpers(t_ns, x, frame):
         assert deserialize_message(raw, type(msg)) == msg
     x = x[:2] + (math.remainder(x[2], 2 * math.pi) if math.isfinite(x[2]) else 0.0,) + x[3:]
     same(convert.twist_cdr(*x[3:], t_ns, frame), convert.twist_msg(*x[3:], t_ns, frame))
-    assert convert.twist_of_cdr(convert.twist_cdr(*x[3:], t_ns)) == (t_ns, x[3:])
+    assert convert.twist_of_cdr(convert.twist_cdr(*x[3:], t_ns, frame)) == (t_ns, x[3:], frame)
     same(convert.wrench_cdr(x[3:], t_ns, frame), convert.wrench_msg(x[3:], t_ns, frame))
     assert convert.wrench_of_cdr(convert.wrench_cdr(x[3:], t_ns)) == (t_ns, x[3:])
     same(convert.point_cdr(x[:2], t_ns, frame), convert.point_msg(x[:2], t_ns, frame))
     same(convert.point_cdr(x[:3], t_ns, frame), convert.point_msg(x[:3], t_ns, frame))
-    assert convert.point_of_cdr(convert.point_cdr(x[:2], t_ns, frame)) == (t_ns, x[:2])
+    assert convert.point_of_cdr(convert.point_cdr(x[:2], t_ns, frame)) == (t_ns, x[:2], frame)
     same(convert.odom_cdr(x, t_ns), convert.odom_msg(x, t_ns))
     raw = serialize_message(convert.odom_msg(x, t_ns))
     assert convert.odom_of_cdr(raw) == (t_ns, convert.odom_of(convert.odom_msg(x, t_ns)))
@@ -282,7 +288,7 @@ def test_convert_cdr_helpers_agree_with_the_message_helpers(t_ns, x, frame):
     assert convert.header_of_cdr(serialize_message(header)) == t_ns
     for msg in (header, convert.point_msg(x[:2], t_ns, frame), convert.odom_msg(x, t_ns)):
         raw = serialize_message(msg)
-        assert convert.frame_of_cdr(raw) == getattr(msg, 'header', msg).frame_id
+        assert cdr.HEADER.unpack_framed(raw) == (t_ns, (), getattr(msg, 'header', msg).frame_id)
         assert convert.header_of_cdr(raw) == t_ns
     assert convert.clock_of_cdr(convert.clock_cdr(t_ns)) == t_ns
 

@@ -175,8 +175,7 @@ class DockingController(ManagedNode):
     def on_fix(self, side: str, raw: bytes):
         """Hand a fix (PointStamped bytes) to the runtime; count a rejection."""
         try:
-            t_ns, (x, y) = convert.point_of_cdr(raw)
-            frame = convert.frame_of_cdr(raw)
+            t_ns, (x, y), frame = convert.point_of_cdr(raw)
         except ValueError:
             self.health.count(f'rejected_{side}_malformed')
             return
@@ -189,8 +188,7 @@ class DockingController(ManagedNode):
     def on_twist(self, raw: bytes):
         """Hand a velocity (TwistStamped bytes) to the runtime; run a waiting lockstep step."""
         try:
-            t_ns, (u, v, w) = convert.twist_of_cdr(raw)
-            frame = convert.frame_of_cdr(raw)
+            t_ns, (u, v, w), frame = convert.twist_of_cdr(raw)
         except ValueError:
             self.health.count('rejected_twist_malformed')
             return
@@ -223,8 +221,7 @@ class DockingController(ManagedNode):
     def on_ready(self, raw: bytes):
         """Lockstep: hand the USBL simulator's end-of-step marker to the gate."""
         try:
-            t_ns = convert.header_of_cdr(raw)
-            listed = convert.frame_of_cdr(raw)
+            t_ns, _, listed = cdr.HEADER.unpack_framed(raw)
         except ValueError:
             self.health.count('rejected_ready_malformed')
             return

@@ -63,7 +63,11 @@ class Layout:
         return t
 
     def _values_offset(self, raw) -> tuple:
-        """Return (t_ns, absolute offset of the first double) of raw; check the strings."""
+        """
+        Return (t_ns, absolute offset of the first double, frame_id length with its NUL).
+
+        Checks the encapsulation and that the strings end inside raw.
+        """
         _check_encapsulation(raw)
         sec, nsec, n = _HEAD.unpack_from(raw, 4)
         p = 12 + n
@@ -74,7 +78,7 @@ class Layout:
             raise struct.error('string past the end')
         if self.values.size:
             p = _align(p, 8)
-        return sec * NS + nsec, 4 + p
+        return sec * NS + nsec, 4 + p, n
 
     def unpack(self, raw) -> tuple:
         """
@@ -84,8 +88,21 @@ class Layout:
         truncated, a string running past the end).
         """
         try:
-            t_ns, off = self._values_offset(raw)
+            t_ns, off, _ = self._values_offset(raw)
             return t_ns, self.values.unpack_from(raw, off)
+        except struct.error:
+            raise ValueError(f'{self.type_name}: malformed or truncated CDR '
+                             f'({len(raw)} bytes)') from None
+
+    def unpack_framed(self, raw) -> tuple:
+        """
+        Return (t_ns, values, frame_id) of CDR bytes: unpack and frames()[0] in one pass.
+
+        Raises ValueError where unpack or frames would.
+        """
+        try:
+            t_ns, off, n = self._values_offset(raw)
+            return t_ns, self.values.unpack_from(raw, off), _string(raw, 16, n)
         except struct.error:
             raise ValueError(f'{self.type_name}: malformed or truncated CDR '
                              f'({len(raw)} bytes)') from None

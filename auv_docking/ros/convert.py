@@ -175,11 +175,6 @@ def header_of_cdr(raw) -> int:
     return cdr.HEADER.unpack(raw)[0]
 
 
-def frame_of_cdr(raw) -> str:
-    """Return header.frame_id of the bytes of any Header-first message."""
-    return cdr.HEADER.frames(raw)[0]
-
-
 def point_cdr(p, t_ns: int, frame: str) -> bytes:
     """Return PointStamped bytes of a planar (or 3-D) point [m], as point_msg."""
     return cdr.POINT_STAMPED.template(frame).pack(t_ns, p[0], p[1],
@@ -187,9 +182,9 @@ def point_cdr(p, t_ns: int, frame: str) -> bytes:
 
 
 def point_of_cdr(raw):
-    """Return (t_ns, (x, y) [m]) of PointStamped bytes."""
-    t_ns, (x, y, _) = cdr.POINT_STAMPED.unpack(raw)
-    return t_ns, (x, y)
+    """Return (t_ns, (x, y) [m], frame_id) of PointStamped bytes (ValueError if malformed)."""
+    t_ns, (x, y, _), frame = cdr.POINT_STAMPED.unpack_framed(raw)
+    return t_ns, (x, y), frame
 
 
 def vector3_cdr(vec, t_ns: int, frame: str) -> bytes:
@@ -203,9 +198,9 @@ def twist_cdr(u: float, v: float, w: float, t_ns: int, frame: str = 'base_link')
 
 
 def twist_of_cdr(raw):
-    """Return (t_ns, (u, v, w)) of TwistStamped bytes."""
-    t_ns, tw = cdr.TWIST_STAMPED.unpack(raw)
-    return t_ns, (tw[0], tw[1], tw[5])
+    """Return (t_ns, (u, v, w), frame_id) of TwistStamped bytes (ValueError if malformed)."""
+    t_ns, tw, frame = cdr.TWIST_STAMPED.unpack_framed(raw)
+    return t_ns, (tw[0], tw[1], tw[5]), frame
 
 
 def wrench_cdr(tau, t_ns: int, frame: str = 'base_link') -> bytes:
