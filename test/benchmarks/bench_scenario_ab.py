@@ -20,9 +20,11 @@ repeats; target: this/other at most 1.0, this tree at least as fast); --quick re
 
 --instructions counts instructions instead of CPU time: each run under valgrind's
 callgrind (`--trace-children=yes`: the node processes too), to t_max 30 s and 10 s once
-per tree (the count does not depend on the machine's load), the harness's summary
-replaced by its step count alone. The instructions are user space only: a system call
-counts its call, not the kernel's work, which the CPU time includes.
+per tree, the harness's summary replaced by its step count alone. The count moves far
+less with the machine's load than the CPU time, though not to nothing: the middleware's
+timers run by the wall clock, which callgrind slows (repeated runs of one tree: within
+about 2 % in one process, 6 % as processes). The instructions are user space only: a
+system call counts its call, not the kernel's work, which the CPU time includes.
 """
 
 import argparse
