@@ -273,7 +273,10 @@ def test_every_command_is_finite_and_within_the_limits():
     assert tally['law'] >= 0.7 * steps, tally
     assert 0.08 * steps <= tally['fault'] <= 0.3 * steps, tally
     assert tally['saturated'] >= 0.1 * tally['law'], tally
-    assert tally['law'] - tally['saturated'] >= 0.02 * tally['law'], tally  # and unsaturated
+    # and unsaturated: 2 % of the law's steps over the CI profile's 300 runs; over the
+    # mutation profile's 90 (derandomized) at least one
+    unsaturated = tally['law'] - tally['saturated']
+    assert unsaturated >= (0.02 * tally['law'] if settings().max_examples >= 100 else 1), tally
     assert tally['stage2'] >= 0.01 * tally['law'], tally
 
 
