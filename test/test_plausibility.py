@@ -89,6 +89,22 @@ def test_a_jump_beyond_max_speed_and_the_noise_is_implausible():
     assert FixTracker(PAPER.usbl).add_fix('left', 0.0, (1.0, 1.0)) is None  # no safety
 
 
+def test_the_allowance_is_exact_at_its_bound_and_counts_a_short_age():
+    """
+    Check a jump of exactly the allowance is taken, and a short age is not rounded up.
+
+    No velocity history, so the last fix is not carried: at an age of 0.5 s the
+    allowance is 20 x 0.5 + 2 x 5 = 20 m, in exact floats. A jump of 20 m is taken; at
+    an age of 0.1 s, 13 m is beyond 20 x 0.1 + 10 = 12 m. Fails on: `>` -> `>=`, the
+    age's floor 0.0 -> 1.0.
+    """
+    s = load_scenario('paper.yaml', ['safety.max_speed=20.0', 'safety.fix_noise=5.0'])
+    tr = FixTracker(s.usbl, s.safety)
+    assert tr.add_fix('left', 1.0, (30.0, 4.0)) is None
+    assert tr.add_fix('left', 1.5, (50.0, 4.0)) is None  # |jump| = 20 m = the allowance
+    assert tr.add_fix('left', 1.6, (50.0, 17.0)) == 'implausible'  # 13 m > 12 m
+
+
 def test_the_rule_is_documented_with_its_formula():
     """Check the module docstring states the rule the code applies."""
     assert 'max_speed (t_m - t_fix) + 2 fix_noise' in fixes.__doc__

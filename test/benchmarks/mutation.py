@@ -65,7 +65,8 @@ NOT_ROS = ('not qos and not replay and not recorder and not invalid_parameter an
 MODULES = {
     'runtime': ('auv_docking/core/onboard/runtime.py', [EDGES, SAFETY, ROBUST, *STAMPS],
                 NOT_ROS + ' and not propagation and not delayed', None),
-    'fixes': ('auv_docking/core/models/fixes.py', [EDGES, SAFETY, ROBUST, *STAMPS],
+    'fixes': ('auv_docking/core/models/fixes.py',
+              [EDGES, SAFETY, ROBUST, *STAMPS, 'test/test_plausibility.py'],
               NOT_ROS + ' and not supervisor and not filter and not saturation', None),
     'actuation': ('auv_docking/core/laws/actuation.py', [SAFETY, ROBUST],
                   'saturation or filter or numerical or every_command', None),
@@ -120,7 +121,8 @@ EQUIVALENT = {
     ('fixes', 'if abs(a) > 1e-6:', '1e-06 -> 2e-06'):
         'for 1e-6 <= |a| < 2e-6 the series (next term a^4/120 ~ 1e-25 relative) and the '
         'closed form agree to the last bit',
-    ('fixes', 'if end > a:', '> -> >='):
+    ('fixes', 'if end > a:  # a sample at or after hi (newer than the interval) adds nothing',
+     '> -> >='):
         'at end == a the extra piece has h = 0, and propagate(p, 0, ...) returns p',
     ('fixes', 'if end > lo:  # before the oldest sample: hold the oldest velocity', '> -> >='):
         'at end == lo the extra piece has h = 0, and propagate(p, 0, ...) returns p',
