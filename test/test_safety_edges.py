@@ -359,6 +359,22 @@ def test_supervisor_crosses_is_a_segment_intersection(t_l, t_r):
         assert sup.crosses((a[0] + nx, a[1] + ny), (a[0] - nx, a[1] - ny), station)
 
 
+def test_the_controller_runs_without_the_plants_truth_and_current():
+    """
+    Check the runtime's scenario has neither the plant's own vehicle values nor its current.
+
+    A scenario with neither is kept as it is (the same object). Fails on: the truth kept
+    when there is no current (`and not s.truth` dropped), the current kept.
+    """
+    from auv_docking.core.onboard.runtime import controller_scenario
+    assert controller_scenario(PAPER) is PAPER
+    truth = PAPER.with_truth({'vehicle.D_u': 2.0 * PAPER.vehicle.D_u})
+    assert truth.truth and ControllerRuntime(truth).s.truth == ()
+    sea = PAPER.with_values({'current.speed': 0.3})
+    assert ControllerRuntime(sea).s.current == Current()
+    assert ControllerRuntime(sea).s.vehicle == PAPER.vehicle
+
+
 def test_controller_state_evolve_is_dataclasses_replace():
     """
     Check ControllerState.evolve gives what dataclasses.replace gives, and names fields.
