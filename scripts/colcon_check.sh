@@ -12,8 +12,11 @@ ln -s "$repo" "$ws/src/auv_docking"
 source .venv/bin/activate
 cd "$ws"
 colcon build --packages-select auv_docking
-colcon test --packages-select auv_docking --return-code-on-test-failure \
-  --event-handlers console_direct- ${COLCON_PYTEST_ARGS:+--pytest-args $COLCON_PYTEST_ARGS}
+if ! colcon test --packages-select auv_docking --return-code-on-test-failure \
+    --event-handlers console_direct- ${COLCON_PYTEST_ARGS:+--pytest-args $COLCON_PYTEST_ARGS}; then
+  colcon test-result --verbose | tail -n 60  # which tests failed, before the workspace goes
+  exit 1
+fi
 colcon test-result --verbose | tail -n 3
 exe=install/auv_docking/lib/auv_docking/docking_controller
 test -x "$exe"
